@@ -1,0 +1,331 @@
+"""Ballistic flight after release: z = g(u) (eq 11), its Jacobian and inverse.
+
+u = (θ_t, θ̇_t, r, t_f): release angle and speed, throwing radius, flight time.
+z = (x, y, φ, ẏ): the part's CoM position, orientation and vertical velocity
+t_f after release, in the paper's plane (x right, y up, origin at the pivot).
+
+At release the CoM is at p = R(θ_t) (r, d) and moves with v = θ̇_t ẑ × p; the
+part turns at θ̇_t, so φ(t) = θ_t + θ̇_t t (φ is the angle of the part's u–v
+frame, which lies along the arm while it rides on it).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from scipy.optimize import brentq, minimize_scalar
+
+from .tolerances import TOL
+
+TWO_PI = 2.0 * np.pi
+SPEED_CAP = 4.0  # the inverse searches release speeds up to this multiple of θ̇_max
+
+
+def wrap_angle(angle):
+    """Angle(s) wrapped to (−π, π]."""
+    return np.pi - np.mod(np.pi - np.asarray(angle, float), TWO_PI)
+
+
+def release_state(theta_t: float, theta_dot_t: float, radius: float, d: float):
+    """CoM position p and velocity v at release, each (2,) float, m and m/s."""
+    c, s = np.cos(theta_t), np.sin(theta_t)
+    p = np.array([radius * c - d * s, radius * s + d * c])
+    v = theta_dot_t * np.array([-p[1], p[0]])
+    return p, v
+
+
+def flight_states(u, d: float, gravity: float, t) -> np.ndarray:
+    """(n, 6) states (x, y, φ, ẋ, ẏ, φ̇) at times ``t`` [s] after release."""
+    theta_t, w, r, _ = np.asarray(u, float)
+    p, v = release_state(theta_t, w, r, d)
+    t = np.atleast_1d(np.asarray(t, float))
+    x = p[0] + v[0] * t
+    y = p[1] + v[1] * t - 0.5 * gravity * t**2
+    phi = theta_t + w * t
+    return np.stack([x, y, phi, np.full_like(t, v[0]), v[1] - gravity * t, np.full_like(t, w)], axis=-1)
+
+
+def flight_map(u, d: float, gravity: float) -> np.ndarray:
+    """z = g(u): (4,) float (x [m], y [m], φ [rad, unwrapped], ẏ [m/s])."""
+    theta_t, w, r, T = np.asarray(u, float)
+    c, s = np.cos(theta_t), np.sin(theta_t)
+    px, py = r * c - d * s, r * s + d * c
+    return np.array(
+        [px - w * T * py, py + w * T * px - 0.5 * gravity * T**2, theta_t + w * T, w * px - gravity * T]
+    )
+
+
+def flight_jacobian(u, d: float, gravity: float) -> np.ndarray:
+    """(4, 4) ∂z/∂u, rows (x, y, φ, ẏ), columns (θ_t, θ̇_t, r, t_f)."""
+    theta_t, w, r, T = np.asarray(u, float)
+    c, s = np.cos(theta_t), np.sin(theta_t)
+    px, py = r * c - d * s, r * s + d * c
+    wT = w * T
+    return np.array(
+        [
+            [-py - wT * px, -T * py, c - wT * s, -w * py],
+            [px - wT * py, T * px, s + wT * c, w * px - gravity * T],
+            [1.0, T, 0.0, w],
+            [-w * py, px, w * c, -gravity],
+        ]
+    )
+
+
+def goal_residual(u, goal, d: float, gravity: float) -> np.ndarray:
+    """g(u) − z_goal with the orientation error wrapped to (−π, π]."""
+    res = flight_map(u, d, gravity) - np.asarray(goal, float)
+    res[2] = wrap_angle(res[2])
+    return res
+
+
+@dataclass(frozen=True)
+class FlightBox:
+    """Bounds on u within which a release is physically available."""
+
+    theta_min: float
+    theta_max: float
+    theta_dot_max: float
+    radius_min: float
+    radius_max: float
+    flight_time_max: float = 2.0
+
+    def violations(self, u) -> list[str]:
+        """Human-readable reasons u lies outside the box (empty when inside)."""
+        theta_t, w, r, T = u
+        out = []
+        if theta_t < self.theta_min or theta_t > self.theta_max:
+            out.append(
+                f"release angle {np.degrees(theta_t):.1f}° outside the joint limits "
+                f"[{np.degrees(self.theta_min):.1f}°, {np.degrees(self.theta_max):.1f}°]"
+            )
+        if w > self.theta_dot_max:
+            out.append(f"release speed {w:.2f} rad/s exceeds θ̇_max {self.theta_dot_max:.2f} rad/s")
+        if r < self.radius_min or r > self.radius_max:
+            out.append(
+                f"throwing radius {r * 1e3:.1f} mm outside the arm's range "
+                f"[{self.radius_min * 1e3:.1f}, {self.radius_max * 1e3:.1f}] mm"
+            )
+        if T > self.flight_time_max:
+            out.append(f"flight time {T:.3f} s exceeds {self.flight_time_max:.3f} s")
+        return out
+
+
+@dataclass(frozen=True)
+class FlightRoot:
+    """One solution u of g(u) = z_goal, with the box limits it breaks (if any)."""
+
+    u: np.ndarray
+    revolutions: int  # whole turns added in flight beyond the goal's φ
+    residual: float
+    violations: tuple[str, ...] = field(default=())
+
+    @property
+    def feasible(self) -> bool:
+        return not self.violations
+
+
+def _branches(T, goal, d, gravity):
+    """For flight times T (m,), the two branches of release speed and radius.
+
+    From the ẏ and y equations the release position's height is
+    p_y = y − ẏ T − g T²/2; with σ = θ̇ T, p_x = x + σ p_y, and ẏ's equation
+    gives T p_y θ̇² + x θ̇ − (ẏ + g T) = 0: a quadratic in θ̇.
+    Returns ω (2, m), θ (2, m) and r (2, m), NaN where no real solution.
+    """
+    x, y, _, ydot = goal
+    py = y - ydot * T - 0.5 * gravity * T**2
+    qa = T * py
+    qc = -(ydot + gravity * T)
+    disc = x * x - 4.0 * qa * qc
+    sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+    sgn = 1.0 if x >= 0 else -1.0
+    q = -0.5 * (x + sgn * sq)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        w_regular = np.where(q != 0, qc / q, np.nan)  # continuous through p_y = 0
+        w_far = np.where(qa != 0, q / qa, np.nan)  # blows up as p_y → 0
+    omegas = np.stack([w_regular, w_far])
+    px = x + omegas * T * py
+    rho2 = px**2 + py**2
+    r = np.sqrt(np.where(rho2 >= d * d, rho2 - d * d, np.nan))
+    psi = np.arctan2(py, px)
+    theta = psi - np.arctan2(d, r)
+    bad = ~(omegas > 0) | ~np.isfinite(r)
+    return np.where(bad, np.nan, omegas), np.where(bad, np.nan, theta), np.where(bad, np.nan, r)
+
+
+def _branch_at(t: float, branch: int, goal, d: float, gravity: float):
+    """Scalar :func:`_branches` for one branch: (ω, θ, r), or None where invalid."""
+    x, y, _, ydot = goal
+    py = y - ydot * t - 0.5 * gravity * t * t
+    qa, qc = t * py, -(ydot + gravity * t)
+    disc = x * x - 4.0 * qa * qc
+    if disc < 0:
+        return None
+    q = -0.5 * (x + math.copysign(math.sqrt(disc), x if x != 0 else 1.0))
+    if branch == 0:
+        w = qc / q if q != 0 else math.nan
+    else:
+        w = q / qa if qa != 0 else math.nan
+    if not (w > 0) or not math.isfinite(w):
+        return None
+    px = x + w * t * py
+    rho2 = px * px + py * py
+    if rho2 < d * d:
+        return None
+    r = math.sqrt(rho2 - d * d)
+    return w, math.atan2(py, px) - math.atan2(d, r), r
+
+
+def _phi_residual(t, branch, goal, d, gravity, k, near):
+    """Orientation residual at flight time t on a branch, brought next to ``near`` modulo 2π."""
+    b = _branch_at(t, branch, goal, d, gravity)
+    if b is None:
+        return math.nan
+    val = b[1] + b[0] * t - goal[2] - TWO_PI * k
+    return math.pi - ((math.pi - (val - near)) % TWO_PI) + near
+
+
+def _polish(u, goal, d, gravity, iterations=8):
+    """Newton on the full 4×4 system (the scalar search is only to ~1e-12 in T)."""
+    u = np.array(u, float)
+    for _ in range(iterations):
+        res = goal_residual(u, goal, d, gravity)
+        if np.max(np.abs(res)) < 1e-14:
+            break
+        try:
+            u = u - np.linalg.solve(flight_jacobian(u, d, gravity), res)
+        except np.linalg.LinAlgError:
+            break
+    return u
+
+
+def flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int = 4000) -> list[FlightRoot]:
+    """Every u with g(u) = goal and 0 < t_f ≤ box.flight_time_max, θ̇_t > 0.
+
+    Release speeds are searched up to SPEED_CAP·θ̇_max. Roots outside the rest
+    of the box are returned too, with the limits they break, so a caller can
+    say why a goal is out of reach. Sorted: feasible first, then by flight time.
+
+    Method: for each t_f the ẏ and y equations fix the release height and a
+    quadratic gives two branches of θ̇_t (and so θ_t, r); the orientation
+    residual is scanned on ``samples`` flight times per branch, each sign
+    change is refined (brentq), near-zero minima are examined for close pairs
+    and tangencies, and every candidate is polished by Newton on the full 4×4
+    system. Runs of valid samples are extended to their exact ends, where the
+    two branches fold into each other.
+    """
+    goal = np.asarray(goal, float)
+    T = np.linspace(box.flight_time_max / samples, box.flight_time_max, samples)
+    omegas, thetas, _ = _branches(T, goal, d, gravity)
+    roots: list[FlightRoot] = []
+    # Releases many times faster than the arm can go are not worth finding:
+    # the slowest of them is enough to say why a goal is out of reach.
+    omega_cap = SPEED_CAP * box.theta_dot_max
+    for branch in range(2):
+        valid = np.isfinite(omegas[branch]) & (omegas[branch] <= omega_cap)
+        # contiguous runs of valid samples, each extended to its exact ends: a
+        # root often sits where the two branches fold into each other (the
+        # discriminant vanishing), between the last valid sample and the next.
+        edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
+        for start, stop in zip(edges[::2], edges[1::2]):
+            pts = list(zip(T[start:stop], omegas[branch, start:stop], thetas[branch, start:stop]))
+            for t_out, t_in, at in ((start - 1, start, 0), (stop, stop - 1, len(pts))):
+                if 0 <= t_out < T.size:
+                    t_edge = _edge(T[t_out], T[t_in], branch, goal, d, gravity)
+                    b = _branch_at(t_edge, branch, goal, d, gravity)
+                    if b is not None:
+                        pts.insert(at, (t_edge, b[0], b[1]))
+            if len(pts) < 2:
+                continue
+            t_run, om, th = (np.array(c, float) for c in zip(*pts))
+            phi = np.unwrap(th) + om * t_run
+            k_lo = int(np.floor((phi.min() - goal[2]) / TWO_PI))
+            k_hi = int(np.ceil((phi.max() - goal[2]) / TWO_PI))
+            for k in range(k_lo, k_hi + 1):
+                f = phi - goal[2] - TWO_PI * k
+                candidates = [
+                    _refine(t_run[j], t_run[j + 1], branch, goal, d, gravity, k, f[j], f[j + 1])
+                    for j in np.flatnonzero(np.sign(f[:-1]) * np.sign(f[1:]) <= 0)
+                ]
+                # two roots inside one grid cell, or a tangency, show no sign change:
+                # look closer at every near-zero local minimum of |f|
+                af = np.abs(f)
+                touch = np.flatnonzero((af[1:-1] <= af[:-2]) & (af[1:-1] <= af[2:]) & (af[1:-1] < 0.05)) + 1
+                for j in touch:
+                    candidates += _close_pair(t_run[j - 1], t_run[j + 1], branch, goal, d, gravity, k, f[j])
+                for t_root in candidates:
+                    root = _root(t_root, branch, goal, d, gravity, box)
+                    if root is not None:
+                        roots.append(root)
+    return _dedupe(roots, box)
+
+
+def _edge(t_out, t_in, branch, goal, d, gravity, iterations=60):
+    """The flight time nearest ``t_out`` at which ``branch`` is still valid (bisection)."""
+    for _ in range(iterations):
+        mid = 0.5 * (t_out + t_in)
+        if _branch_at(mid, branch, goal, d, gravity) is not None:
+            t_in = mid
+        else:
+            t_out = mid
+    return t_in
+
+
+def _root(t_root, branch, goal, d, gravity, box):
+    b = _branch_at(t_root, branch, goal, d, gravity)
+    if b is None:
+        return None
+    om, th, rr = b
+    u = _polish([th, om, rr, t_root], goal, d, gravity)
+    u[0] = wrap_angle(u[0])
+    res = float(np.max(np.abs(goal_residual(u, goal, d, gravity))))
+    if res > TOL.flight_residual or u[1] <= 0 or u[3] <= 0 or u[2] < 0:
+        return None
+    revolutions = int(np.round((flight_map(u, d, gravity)[2] - goal[2]) / TWO_PI))
+    return FlightRoot(u, revolutions, res, tuple(box.violations(u)))
+
+
+def _close_pair(t0, t1, branch, goal, d, gravity, k, f_mid):
+    """Roots near a local minimum of |f| on [t0, t1]: both of a close pair, or the tangency."""
+    sign = 1.0 if f_mid >= 0 else -1.0
+
+    def f(t):
+        return _phi_residual(t, branch, goal, d, gravity, k, f_mid)
+
+    def objective(t):
+        value = f(t)
+        return sign * value if math.isfinite(value) else math.inf
+
+    t_min = float(minimize_scalar(objective, bounds=(t0, t1), method="bounded", options={"xatol": 1e-13}).x)
+    f_min = f(t_min)
+    if not math.isfinite(f_min) or sign * f_min > 0:
+        return [t_min]  # no crossing: Newton from the closest approach
+    out = []
+    for a, b in ((t0, t_min), (t_min, t1)):
+        fa, fb = f(a), f(b)
+        if math.isfinite(fa) and math.isfinite(fb) and fa * fb <= 0:
+            out.append(brentq(f, a, b, xtol=1e-14, rtol=1e-14))
+    return out or [t_min]
+
+
+def _refine(t0, t1, branch, goal, d, gravity, k, f0, f1):
+    if f0 == 0:
+        return t0
+    if f1 == 0:
+        return t1
+    try:
+        return brentq(_phi_residual, t0, t1, args=(branch, goal, d, gravity, k, f0), xtol=1e-14, rtol=1e-14)
+    except ValueError:
+        return 0.5 * (t0 + t1)
+
+
+def _dedupe(roots: list[FlightRoot], box: FlightBox) -> list[FlightRoot]:
+    scale = np.array([np.pi, box.theta_dot_max, box.radius_max, box.flight_time_max])
+    unique: list[FlightRoot] = []
+    for root in roots:
+        if all(np.max(np.abs((root.u - other.u) / scale)) > TOL.root_merge for other in unique):
+            unique.append(root)
+    unique.sort(key=lambda rt: (not rt.feasible, rt.u[3]))
+    return unique

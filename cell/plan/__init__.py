@@ -1,0 +1,27 @@
+"""Motion planning: from a goal and the nominal model to an arm trajectory.
+
+No pybullet, no mcap: planning imports only the model and solvers.
+"""
+
+from .nlp import NLPOptions, OBJECTIVES, ThrowNLP
+from .result import ConstraintReport, PlanResult, PlanStatus, Release, Samples, SolverStats, StartRecord, Trajectory
+from .sqp import SQPOptions, plan_sqp
+from .verify import Verification, verify
+
+__all__ = [
+    "NLPOptions",
+    "OBJECTIVES",
+    "ThrowNLP",
+    "ConstraintReport",
+    "PlanResult",
+    "PlanStatus",
+    "Release",
+    "Samples",
+    "SolverStats",
+    "StartRecord",
+    "Trajectory",
+    "SQPOptions",
+    "plan_sqp",
+    "Verification",
+    "verify",
+]

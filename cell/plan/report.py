@@ -1,0 +1,108 @@
+"""A plan as JSON (SI, radians) and as a readable summary."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..model import GROUPS, ThrowModel
+from .result import PlanResult, _display
+
+
+def _num(value) -> float | None:
+    """JSON has no NaN or Infinity: non-finite numbers become null."""
+    if value is None:
+        return None
+    value = float(value)
+    return value if math.isfinite(value) else None
+
+
+def plan_to_dict(result: PlanResult, model: ThrowModel) -> dict:
+    """The JSON object of ``cell plan --json`` (see the README for its fields)."""
+    x, y, phi, ydot = (float(v) for v in result.goal)
+    rel = result.release
+    out = {
+        "status": result.status.value,
+        "feasible": result.feasible,
+        "reason": result.reason,
+        "method": result.method,
+        "objective_name": result.objective_name,
+        "objective": _num(result.objective),
+        "goal": {"x": x, "y": y, "phi": phi, "ydot": ydot},
+        "release": None
+        if rel is None
+        else {
+            "theta": rel.theta,
+            "theta_dot": rel.theta_dot,
+            "radius": rel.radius,
+            "flight_time": rel.flight_time,
+            "time": rel.time,
+        },
+        "start": None if result.start_theta is None else {"theta": result.start_theta},
+        "margins": None if result.margins is None else {k: _num(v) for k, v in result.margins.items()},
+        "margins_normalised": None
+        if result.margins_normalised is None
+        else {k: _num(v) for k, v in result.margins_normalised.items()},
+        "binding": [_report(r) for r in result.binding],
+        "violated": [_report(r) for r in result.violated],
+        "part": {
+            "mass": model.part.mass,
+            "inertia": model.part.inertia,
+            "d": model.d,
+            "l_A": model.part.l_A,
+            "l_B": model.part.l_B,
+        },
+        "gravity": model.gravity,
+        "samples": None
+        if result.samples is None
+        else {
+            name: [float(v) for v in getattr(result.samples, name)]
+            for name in ("t", "theta", "theta_dot", "theta_ddot", "tau")
+        },
+        "solver": {
+            "name": result.stats.solver,
+            "starts": result.stats.starts,
+            "converged": result.stats.converged,
+            "feasible": result.stats.feasible,
+            "iterations": result.stats.iterations,
+            "start_objectives": [_num(r.objective) for r in result.stats.records],
+        },
+        "solve_time_s": result.stats.solve_time_s,
+    }
+    return out
+
+
+def _report(r) -> dict:
+    return {"name": r.name, "group": r.group, "slack": r.slack, "normalised": r.normalised, "time": _num(r.time)}
+
+
+def format_summary(result: PlanResult, model: ThrowModel) -> str:
+    """A few lines a person reads: verdict, release, margins, what binds."""
+    x, y, phi, ydot = result.goal
+    lines = [
+        f"goal      x = {x:.4f} m, y = {y:.4f} m, φ = {np.degrees(phi):.2f}°, ẏ = {ydot:.3f} m/s",
+        f"status    {result.status.value}" + (f" — {result.reason}" if result.reason else ""),
+    ]
+    if result.release is not None:
+        r = result.release
+        lines += [
+            f"release   θ_t = {r.theta:.4f} rad ({np.degrees(r.theta):.2f}°), θ̇_t = {r.theta_dot:.3f} rad/s, "
+            f"r = {r.radius * 1e3:.1f} mm, t_f = {r.flight_time:.4f} s",
+            f"motion    from θ_0 = {result.start_theta:.4f} rad at rest, release at t_t = {r.time:.4f} s",
+        ]
+    if result.margins is not None:
+        lines.append(f"margins   ({result.objective_name} objective {result.objective:.4g}; dense grid, slack > 0 holds)")
+        for g in GROUPS:
+            value, unit = _display(g, result.margins[g])
+            lines.append(f"  {g:<10}{value:>10.3f} {unit:<6} ({result.margins_normalised[g]:+.3f} of scale)")
+    for r in result.binding[:3]:
+        lines.append(f"binding   {r.describe()}")
+    for r in result.violated[:3]:
+        lines.append(f"violated  {r.describe()}")
+    s = result.stats
+    lines.append(
+        f"solver    {s.solver}: {s.feasible}/{s.starts} starts feasible, {s.converged} converged, "
+        f"{s.iterations} iterations, {s.solve_time_s * 1e3:.0f} ms"
+    )
+    return "\n".join(lines)

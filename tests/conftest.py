@@ -1,0 +1,33 @@
+import numpy as np
+import pytest
+
+from cell.model import ArmModel, RestingGeometry, ThrowModel, TorqueSpeedCurve
+
+PAPER_GOAL = np.array([0.0, 0.4, np.radians(150.0), 0.0])
+
+
+def hand_model(plate_thickness=0.004, viscous=0.05) -> ThrowModel:
+    """The paper's cell typed by hand (independent of the YAML loader)."""
+    m_arm, L, t = 2700 * 0.62 * 0.15 * 0.006, 0.62, 0.006
+    arm = ArmModel(
+        inertia=m_arm * (L**2 + t**2) / 12 + m_arm * (t / 2) ** 2,
+        first_moment_u=0.0,
+        first_moment_v=-m_arm * t / 2,
+        theta_min=-np.pi / 2,
+        theta_max=np.pi / 2,
+        theta_dot_max=4 * np.pi,
+        torque_curve=TorqueSpeedCurve((0.0, 4 * np.pi), (18.0, 0.7 * 18.0)),
+        viscous_friction=viscous,
+        radius_min=0.10,
+        radius_max=0.30,
+        plate_thickness=plate_thickness,
+        stopper_height=0.002,
+    )
+    m = 0.029
+    part = RestingGeometry(mass=m, inertia=m * (0.06**2 + 0.03**2) / 12, height=0.015, l_A=0.03, l_B=0.03)
+    return ThrowModel(part, arm, gravity=9.81)
+
+
+@pytest.fixture
+def model() -> ThrowModel:
+    return hand_model()

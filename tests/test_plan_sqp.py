@@ -1,0 +1,133 @@
+"""The paper's SQP planner: gradients, the paper's goal, dense feasibility, infeasibility."""
+
+import numpy as np
+import pytest
+
+from cell.model import bspline, flight_map, wrap_angle
+from cell.plan import NLPOptions, PlanStatus, SQPOptions, ThrowNLP, plan_sqp
+from conftest import PAPER_GOAL
+
+
+def _fd_jacobian(f, x, h=1e-7):
+    return np.column_stack([(f(x + h * e) - f(x - h * e)) / (2 * h) for e in np.eye(x.size)])
+
+
+@pytest.mark.parametrize("objective", ["maxmin", "paper"])
+def test_analytic_gradients_match_finite_differences(model, objective):
+    root = [r for r in model.releases(PAPER_GOAL) if r.feasible][0]
+    nlp = ThrowNLP(model, root.u, NLPOptions(objective=objective), extra_tau=[0.37, 4.5])
+    rng = np.random.default_rng(0)
+    for _ in range(3):
+        x = nlp.random_start(rng) + rng.normal(0, 1e-3, nlp.size)
+        np.testing.assert_allclose(nlp.ineq_jac(x), _fd_jacobian(nlp.ineq, x), rtol=1e-5, atol=1e-5)
+        np.testing.assert_allclose(nlp.eq_jac(x), _fd_jacobian(nlp.eq, x), atol=1e-8)
+        g = nlp.objective(x)[1]
+        np.testing.assert_allclose(g, _fd_jacobian(lambda y: np.array([nlp.objective(y)[0]]), x)[0], atol=1e-7)
+
+
+def independent_slacks(model, radius, t, th, w, a):
+    """(4)–(9) typed out again from the paper (with the plate: e = d − plate), not via the model's forms."""
+    p, arm, g, d = model.part, model.arm, model.gravity, model.d
+    m, J, lA, lB, e = p.mass, p.inertia, p.l_A, p.l_B, p.height
+    c, s = np.cos(th), np.sin(th)
+    N = m * radius * a - m * d * w**2 + m * g * c
+    MA = (J - m * lA * radius + m * e * d) * a + m * (lA * d + e * radius) * w**2 - m * g * (lA * c + e * s)
+    MB = (J + m * lB * radius + m * e * d) * a + m * (e * radius - lB * d) * w**2 + m * g * (lB * c - e * s)
+    J_R = arm.inertia + J + m * (radius**2 + d**2)
+    tau = J_R * a + arm.viscous_friction * w + g * (m * radius * c - (arm.first_moment_v + m * d) * s)
+    tau_lim = np.interp(np.abs(w), arm.torque_curve.speeds, arm.torque_curve.torques)
+    return {
+        "N": N,
+        "M_A": -MA,
+        "M_B": MB,
+        "theta": np.minimum(th - arm.theta_min, arm.theta_max - th),
+        "theta_dot": arm.theta_dot_max - np.abs(w),
+        "tau": tau_lim - np.abs(tau),
+    }
+
+
+@pytest.fixture(scope="module")
+def paper_plan():
+    from conftest import hand_model
+
+    model = hand_model()
+    return model, plan_sqp(model, PAPER_GOAL, SQPOptions(starts=8, seed=1))
+
+
+def test_paper_goal_is_planned_feasibly(paper_plan):
+    model, plan = paper_plan
+    assert plan.status is PlanStatus.OPTIMAL and plan.feasible
+    rel = plan.release
+    assert rel.theta == pytest.approx(0.346, abs=0.03)
+    assert rel.theta_dot == pytest.approx(9.28, abs=0.15)
+    # The spline's own end state reproduces the goal through the flight model.
+    th, w, _ = plan.trajectory.evaluate([plan.trajectory.duration])
+    z = flight_map([th[0], w[0], rel.radius, rel.flight_time], model.d, model.gravity)
+    err = z - PAPER_GOAL
+    err[2] = wrap_angle(err[2])
+    assert np.max(np.abs(err)) < 1e-6
+    # Starts at rest.
+    assert plan.trajectory.evaluate([0.0])[1][0] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_dense_samples_satisfy_every_constraint_by_independent_formulas(paper_plan):
+    model, plan = paper_plan
+    s = plan.samples
+    assert s.t.size >= 200 and s.t[0] == 0 and s.t[-1] == pytest.approx(plan.release.time)
+    # an even finer grid than the reported one, recomputed from the spline
+    t = np.linspace(0, plan.trajectory.duration, 2001)
+    th, w, a = plan.trajectory.evaluate(t)
+    slacks = independent_slacks(model, plan.release.radius, t, th, w, a)
+    for name, value in slacks.items():
+        assert value.min() > 0, name
+        # the reported margin is the dense minimum, in physical units
+        assert plan.margins[name] == pytest.approx(value.min(), rel=2e-3, abs=1e-6), name
+    # the reported samples are the model's own values
+    ref = independent_slacks(model, plan.release.radius, s.t, s.theta, s.theta_dot, s.theta_ddot)
+    np.testing.assert_allclose(-s.M_A, ref["M_A"], atol=1e-12)
+    # and the part rests stably at the start angle
+    rest = independent_slacks(model, plan.release.radius, 0, plan.start_theta, 0.0, 0.0)
+    assert min(rest["N"], rest["M_A"], rest["M_B"]) > 0
+
+
+def test_knots_alone_are_not_enough_but_refinement_fixes_it(model):
+    # The paper's knots-only NLP: some local optima violate constraints between knots.
+    knots_only = plan_sqp(model, PAPER_GOAL, SQPOptions(starts=12, seed=3, refine_rounds=0))
+    refined = plan_sqp(model, PAPER_GOAL, SQPOptions(starts=12, seed=3))
+    assert refined.feasible
+    assert refined.stats.feasible >= knots_only.stats.feasible
+    for rec in refined.stats.records:
+        assert not rec.feasible or rec.objective <= refined.objective + 1e-12
+
+
+def test_unreachable_goal_says_what_blocks_it(model):
+    plan = plan_sqp(model, [2.0, 0.0, np.radians(120), -4.0], SQPOptions(starts=2))
+    assert plan.status is PlanStatus.INFEASIBLE and not plan.feasible
+    assert "exceeds θ̇_max 12.57 rad/s" in plan.reason
+
+
+def test_a_goal_the_grasp_cannot_reach_is_infeasible_with_the_constraint_named(model):
+    # φ = 150° just 5 cm above the pivot: the release must spin fast on a short, low flight.
+    plan = plan_sqp(model, [0.05, 0.05, np.radians(150), 0.0], SQPOptions(starts=4))
+    assert not plan.feasible
+    assert plan.reason
+
+
+def test_same_seed_same_plan(model):
+    a = plan_sqp(model, PAPER_GOAL, SQPOptions(starts=3, seed=9))
+    b = plan_sqp(model, PAPER_GOAL, SQPOptions(starts=3, seed=9))
+    np.testing.assert_array_equal(a.trajectory.ctrl, b.trajectory.ctrl)
+    assert a.objective == b.objective
+
+
+def test_paper_objective_spreads_over_local_optima(model):
+    # ½ dᵀWd maximises a convex function: starts end at different vertices (the paper's Fig. 5)
+    paper = plan_sqp(model, PAPER_GOAL, SQPOptions(nlp=NLPOptions(objective="paper"), starts=16, seed=2))
+    maxmin = plan_sqp(model, PAPER_GOAL, SQPOptions(starts=16, seed=2))
+    assert paper.feasible and maxmin.feasible
+    objectives = [r.objective for r in paper.stats.records if r.feasible]
+    assert max(objectives) - min(objectives) > 0.5
+    # ...while the max–min objective lands every converged start on the same optimum
+    same = [r.objective for r in maxmin.stats.records if r.feasible]
+    assert len(same) >= 12 and max(same) - min(same) < 1e-3
+    assert min(maxmin.margins_normalised.values()) >= min(paper.margins_normalised.values()) - 1e-9
