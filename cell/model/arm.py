@@ -63,7 +63,8 @@ class ArmModel:
 
     Attributes
     ----------
-    inertia : kg m^2 — the arm (plate, thin plate, stoppers, rotor) about the pivot.
+    inertia : kg m^2 — the arm about the pivot (plate and reflected rotor inertia; the
+        thin plate and stoppers are light and lumped in, not modelled per radius).
     first_moment_u, first_moment_v : kg m — Σ m·u and Σ m·v of the arm's mass in
         the arm frame; gravity torque about the pivot is −g (S_u cos θ − S_v sin θ).
     theta_min, theta_max : rad — joint limits (7).

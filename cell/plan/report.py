@@ -24,7 +24,7 @@ def plan_to_dict(result: PlanResult, model: ThrowModel) -> dict:
     rel = result.release
     out = {
         "status": result.status.value,
-        "feasible": result.feasible,
+        "feasible": bool(result.feasible),
         "reason": result.reason,
         "method": result.method,
         "objective_name": result.objective_name,
@@ -62,10 +62,10 @@ def plan_to_dict(result: PlanResult, model: ThrowModel) -> dict:
         },
         "solver": {
             "name": result.stats.solver,
-            "starts": result.stats.starts,
-            "converged": result.stats.converged,
-            "feasible": result.stats.feasible,
-            "iterations": result.stats.iterations,
+            "starts": int(result.stats.starts),
+            "converged": int(result.stats.converged),
+            "feasible": int(result.stats.feasible),
+            "iterations": int(result.stats.iterations),
             "start_objectives": [_num(r.objective) for r in result.stats.records],
         },
         "solve_time_s": result.stats.solve_time_s,
@@ -74,7 +74,7 @@ def plan_to_dict(result: PlanResult, model: ThrowModel) -> dict:
 
 
 def _report(r) -> dict:
-    return {"name": r.name, "group": r.group, "slack": r.slack, "normalised": r.normalised, "time": _num(r.time)}
+    return {"name": r.name, "group": r.group, "slack": float(r.slack), "normalised": float(r.normalised), "time": _num(r.time)}
 
 
 def format_summary(result: PlanResult, model: ThrowModel) -> str:

@@ -63,7 +63,7 @@ def solve_once(nlp: ThrowNLP, x0: np.ndarray, options: SQPOptions):
             ],
             options={"maxiter": options.max_iter, "ftol": options.ftol},
         )
-    ok = bool(res.success) and np.all(np.isfinite(res.x))
+    ok = bool(res.success) and bool(np.all(np.isfinite(res.x)))
     return res.x, ok, int(res.nit), str(res.message)
 
 
@@ -130,7 +130,7 @@ def plan_sqp(model: ThrowModel, goal, options: SQPOptions = SQPOptions()) -> Pla
             t0 = time.perf_counter()
             sol = _solve_start(model, root.u, base.random_start(rng), options)
             ctrl, dt, _, _ = sol.nlp.split(sol.x)
-            feasible = sol.converged and sol.check.feasible and _release_ok(model, goal, root.u, sol)
+            feasible = bool(sol.converged and sol.check.feasible and _release_ok(model, goal, root.u, sol))
             records.append(
                 StartRecord(
                     sol.objective, sol.converged, feasible, float(bspline.evaluate(ctrl, dt, [0.0])[0][0]),
@@ -144,8 +144,8 @@ def plan_sqp(model: ThrowModel, goal, options: SQPOptions = SQPOptions()) -> Pla
     stats = SolverStats(
         "scipy-slsqp",
         starts=len(records),
-        converged=sum(r.converged for r in records),
-        feasible=sum(r.feasible for r in records),
+        converged=sum(bool(r.converged) for r in records),
+        feasible=sum(bool(r.feasible) for r in records),
         iterations=sum(r.iterations for r in records),
         solve_time_s=time.perf_counter() - t_start,
         records=tuple(records),

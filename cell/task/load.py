@@ -1,0 +1,354 @@
+"""Load part and layout files into validated, immutable specs; convert them to SI models.
+
+The flow is read → parse (with marks) → validate (pydantic, :mod:`.schema`)
+→ resolve (mesh, resting geometry) → convert (:func:`arm_model`,
+:func:`throw_model`). Every problem of a file is collected and raised at
+once as a :class:`~cell.task.errors.CellInputError`, one line each,
+``file:line:col: field.path: what is wrong``.
+
+Units: the files carry their units in their keys (mm, deg, deg/s); the specs
+keep the file's values; :func:`arm_model` and :func:`throw_model` are where
+they become SI (m, rad, rad/s, kg m²).
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from types import MappingProxyType
+from typing import Generic, TypeVar
+
+import numpy as np
+import trimesh
+from pydantic import BaseModel, ValidationError
+
+from cell.model import ArmModel, RestingGeometry, ThrowModel, TorqueSpeedCurve, resting_geometry
+
+from .errors import CellInputError, did_you_mean, message, show, validation_messages
+from .marked_yaml import Mark, Marks, YamlSyntaxError, parse
+from .schema import LayoutFile, MeshRef, PartFile, RestingPose
+
+PathLike = str | os.PathLike
+
+# The repository root is the parent of the `cell` package; its data folders
+# (parts/, layouts/) sit there in the editable install we use.
+REPO_ROOT = Path(__file__).resolve().parents[2]
+DEFAULT_LAYOUT = REPO_ROOT / "layouts" / "paper_cell.yaml"
+DEFAULT_PART = REPO_ROOT / "parts" / "block.yaml"
+
+_MM = 1e-3  # m per mm
+_AXIS = {
+    "+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0),
+    "+y": (0.0, 1.0, 0.0), "-y": (0.0, -1.0, 0.0),
+    "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0),
+}
+
+M = TypeVar("M", bound=BaseModel)
+
+
+# --------------------------------------------------------------------------- specs
+
+
+@dataclass(frozen=True)
+class Loaded(Generic[M]):
+    """A validated file: its model, where it came from and where each key was written.
+
+    Attributes
+    ----------
+    data : the validated pydantic model of the file.
+    source : str — the path as the user gave it (used in messages).
+    marks : line:col of every key, value and item, by field path.
+    """
+
+    data: M
+    source: str
+    marks: Marks = field(repr=False, compare=False)
+
+
+@dataclass(frozen=True)
+class PartSpec:
+    """A loaded part file.
+
+    Attributes
+    ----------
+    data : PartFile — the validated file (units as written).
+    path : Path — the file, as given.
+    mesh : trimesh.Trimesh — the part's closed mesh in the part frame P, vertices in m.
+    resting : pose name → RestingGeometry (kg, kg m², m), in file order.
+    marks : line:col of the file's keys (for later messages about this part).
+    """
+
+    data: PartFile
+    path: Path
+    mesh: trimesh.Trimesh = field(repr=False, compare=False)
+    resting: Mapping[str, RestingGeometry]
+    marks: Marks = field(repr=False, compare=False)
+
+    @property
+    def name(self) -> str:
+        return self.data.name
+
+    @property
+    def mass(self) -> float:
+        """Total mass [kg]."""
+        return next(iter(self.resting.values())).mass
+
+    @property
+    def pose_names(self) -> tuple[str, ...]:
+        return tuple(self.resting)
+
+    def pose(self, name: str | None = None) -> RestingPose:
+        """The resting pose called ``name`` (None: the first); CellInputError if there is none."""
+        if name is None:
+            return self.data.resting_poses[0]
+        for pose in self.data.resting_poses:
+            if pose.name == name:
+                return pose
+        hint = did_you_mean(name, list(self.resting), noun="poses")
+        raise CellInputError(f"{self.path}: part {self.name!r} has no resting pose {name!r} ({hint})")
+
+    def geometry(self, pose: str | None = None) -> RestingGeometry:
+        """Resting geometry in pose ``pose`` (None: the first)."""
+        return self.resting[self.pose(pose).name]
+
+
+@dataclass(frozen=True)
+class LayoutSpec:
+    """A loaded layout file.
+
+    Attributes
+    ----------
+    data : LayoutFile — the validated file (units as written).
+    path : Path — the file, as given.
+    marks : line:col of the file's keys.
+    """
+
+    data: LayoutFile
+    path: Path
+    marks: Marks = field(repr=False, compare=False)
+
+    @property
+    def name(self) -> str:
+        return self.data.name
+
+
+# --------------------------------------------------------------------------- reading files
+
+
+def _read_text(source: str) -> str:
+    path = Path(source)
+    try:
+        raw = path.read_bytes()
+    except FileNotFoundError:
+        raise CellInputError(f"{source}: file not found") from None
+    except IsADirectoryError:
+        raise CellInputError(f"{source}: is a folder, not a file") from None
+    except OSError as e:
+        raise CellInputError(f"{source}: cannot read the file ({e.strerror or e})") from None
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as e:
+        line = raw.count(b"\n", 0, e.start) + 1
+        col = e.start - (raw.rfind(b"\n", 0, e.start) + 1) + 1
+        raise CellInputError(f"{source}:{line}:{col}: not UTF-8 text (byte {raw[e.start]:#04x})") from None
+
+
+def load_file(path: PathLike, model: type[M]) -> Loaded[M]:
+    """Read, parse and validate one YAML file against ``model``.
+
+    Parameters
+    ----------
+    path : the file; messages name it as given.
+    model : a :mod:`cell.task.schema` file model (PartFile, LayoutFile, ...).
+
+    Raises
+    ------
+    CellInputError — with every problem of the file, sorted by position.
+    """
+    source = os.fspath(path)
+    text = _read_text(source)
+    expected = ", ".join(model.model_fields)
+    try:
+        parsed = parse(text)
+    except YamlSyntaxError as e:
+        raise CellInputError(message(source, e.mark, (), e.message)) from None
+    if parsed.data is None:
+        raise CellInputError(message(source, Mark(1, 1), (), f"the file is empty (expected a mapping with keys: {expected})"))
+    if not isinstance(parsed.data, dict):
+        what = f"the top level must be a mapping of keys (got {show(parsed.data)}; expected keys: {expected})"
+        raise CellInputError(message(source, parsed.marks.at(()), (), what))
+    found = [(p.mark, message(source, p.mark, p.path, p.message)) for p in parsed.problems]
+    data = None
+    try:
+        data = model.model_validate(parsed.data)
+    except ValidationError as e:
+        found += validation_messages(source, e, model, parsed.marks, skip=[p.path for p in parsed.problems if p.dropped])
+    if found or data is None:
+        found.sort(key=lambda item: item[0])
+        raise CellInputError([line for _, line in found])
+    return Loaded(data, source, parsed.marks)
+
+
+# --------------------------------------------------------------------------- parts
+
+
+def R_AP(pose: RestingPose) -> np.ndarray:
+    """(3, 3) rotation of the part frame P in the arm frame A for a resting pose.
+
+    Columns are P's axes in (u, v, w): the ``outward`` part axis maps to u,
+    the opposite of ``down`` to v, and w = u × v completes a proper rotation.
+    """
+    a = np.array(_AXIS[pose.outward])
+    b = -np.array(_AXIS[pose.down])
+    # Rows are the arm's axes u, v, w written in the part frame.
+    return np.vstack([a, b, np.cross(a, b)]) + 0.0  # + 0.0: no negative zeros
+
+
+def _mesh_from_file(source: str, ref: MeshRef, marks: Marks) -> tuple[trimesh.Trimesh | None, str | None]:
+    """Load the referenced mesh in m; (mesh, None) or (None, error line)."""
+    mark = marks.at(("mesh", "file"))
+
+    def fail(what: str) -> tuple[None, str]:
+        return None, message(source, mark, ("mesh", "file"), what)
+
+    base = Path(source).parent
+    given = Path(ref.file)
+    if given.is_absolute():
+        return fail(f"must be relative to the part file's folder (got the absolute path {ref.file!r})")
+    shown = base / given
+    try:
+        resolved = shown.resolve()
+        inside = resolved.is_relative_to(base.resolve())
+    except (OSError, RuntimeError) as e:  # symlink loops, permissions
+        return fail(f"cannot resolve {str(shown)!r} ({e})")
+    if not inside:
+        return fail(f"must lie in the part file's folder or below it (got {ref.file!r})")
+    if not resolved.exists():
+        return fail(f"mesh file not found (looked for {str(shown)!r})")
+    if not resolved.is_file():
+        return fail(f"{str(shown)!r} is not a file")
+    try:
+        mesh = trimesh.load_mesh(str(resolved), process=True)
+    except Exception as e:  # trimesh raises many kinds (ValueError, KeyError, IndexError, ...) for bad files
+        return fail(f"cannot load mesh {str(shown)!r} ({type(e).__name__}: {e})")
+    if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
+        return fail(f"mesh {str(shown)!r} has no triangles")
+    if ref.units == "mm":
+        mesh.apply_scale(_MM)
+    if not mesh.is_volume:
+        return fail(f"mesh {str(shown)!r} is not a closed volume (expected watertight, consistently wound, positive volume)")
+    return mesh, None
+
+
+def _mesh_from_shape(part: PartFile) -> trimesh.Trimesh:
+    assert part.shape is not None and part.shape.box_mm is not None  # schema: exactly one kind
+    return trimesh.creation.box(extents=np.asarray(part.shape.box_mm) * _MM)
+
+
+def load_part(path: PathLike | None = None) -> PartSpec:
+    """Load a part file: validate it, load its mesh and compute every resting pose's geometry.
+
+    Parameters
+    ----------
+    path : the part YAML; None for :data:`DEFAULT_PART`.
+
+    Raises
+    ------
+    CellInputError — every problem of the file at once.
+    """
+    path = _default(path, DEFAULT_PART, "part")
+    loaded = load_file(path, PartFile)
+    part, source, marks = loaded.data, loaded.source, loaded.marks
+    if part.mesh is not None:
+        mesh, error = _mesh_from_file(source, part.mesh, marks)
+        if error:
+            raise CellInputError(error)
+    else:
+        mesh = _mesh_from_shape(part)
+    mass = part.mass_kg if part.mass_kg is not None else part.density_kgpm3 * float(mesh.volume)
+    resting: dict[str, RestingGeometry] = {}
+    errors = []
+    for i, pose in enumerate(part.resting_poses):
+        try:
+            resting[pose.name] = resting_geometry(mesh, mass, R_AP(pose))
+        except ValueError as e:
+            here = ("resting_poses", i)
+            errors.append(message(source, marks.at(here), here, f"{e} (down {pose.down}, outward {pose.outward})"))
+    if errors:
+        raise CellInputError(errors)
+    return PartSpec(part, Path(path), mesh, MappingProxyType(resting), marks)
+
+
+# --------------------------------------------------------------------------- layouts
+
+
+def load_layout(path: PathLike | None = None) -> LayoutSpec:
+    """Load a layout file.
+
+    Parameters
+    ----------
+    path : the layout YAML; None for :data:`DEFAULT_LAYOUT`.
+
+    Raises
+    ------
+    CellInputError — every problem of the file at once.
+    """
+    path = _default(path, DEFAULT_LAYOUT, "layout")
+    loaded = load_file(path, LayoutFile)
+    spec = LayoutSpec(loaded.data, Path(path), loaded.marks)
+    arm_model(spec)  # the model's own invariants, reported now rather than at planning time
+    return spec
+
+
+def _default(path: PathLike | None, default: Path, kind: str) -> PathLike:
+    if path is not None:
+        return path
+    if not default.is_file():
+        raise CellInputError(
+            f"{default}: default {kind} file not found (looked in {default.parent}, under {REPO_ROOT}, "
+            f"the folder that holds the cell package); give a {kind} file instead"
+        )
+    return default
+
+
+def arm_model(layout: LayoutSpec) -> ArmModel:
+    """The nominal arm of a layout, in SI.
+
+    The main plate is a homogeneous box whose top surface passes through the
+    pivot: its CoM is at arm coordinates (−pivot_offset, −thickness/2) [m],
+    its inertia about the pivot about w is m(L² + t²)/12 + m|CoM|², plus the
+    reflected ``extra_inertia_kgm2``. The thin plate and the stoppers are not
+    given a mass: lump them into ``extra_inertia_kgm2`` if they matter.
+    """
+    a = layout.data.arm
+    L, W, t = a.plate.length_mm * _MM, a.plate.width_mm * _MM, a.plate.thickness_mm * _MM
+    m = a.plate.density_kgpm3 * L * W * t  # kg
+    com_u, com_v = -a.pivot_offset_mm * _MM + 0.0, -t / 2  # m (+ 0.0: no negative zero)
+    inertia = m * (L**2 + t**2) / 12 + m * (com_u**2 + com_v**2) + a.extra_inertia_kgm2
+    theta_dot_max = np.deg2rad(a.theta_dot_max_deg_s)
+    speeds = tuple(float(f * theta_dot_max) for f, _ in a.torque.speed_curve)
+    torques = tuple(float(f * a.torque.peak_Nm) for _, f in a.torque.speed_curve)
+    try:
+        return ArmModel(
+            inertia=float(inertia),
+            first_moment_u=float(m * com_u),
+            first_moment_v=float(m * com_v),
+            theta_min=float(np.deg2rad(a.theta_min_deg)),
+            theta_max=float(np.deg2rad(a.theta_max_deg)),
+            theta_dot_max=float(theta_dot_max),
+            torque_curve=TorqueSpeedCurve(speeds, torques),
+            viscous_friction=float(a.viscous_friction_Nms),
+            radius_min=a.thrower_plate.radius_min_mm * _MM,
+            radius_max=a.thrower_plate.radius_max_mm * _MM,
+            plate_thickness=a.thrower_plate.thickness_mm * _MM,
+            stopper_height=a.stoppers.height_mm * _MM,
+        )
+    except ValueError as e:  # the schema should have caught it; never let it escape raw
+        raise CellInputError(message(str(layout.path), layout.marks.at(("arm",)), ("arm",), str(e))) from None
+
+
+def throw_model(layout: LayoutSpec, part: PartSpec, pose: str | None = None) -> ThrowModel:
+    """The nominal throwing model of ``part`` resting in ``pose`` (None: its first pose) on the layout's arm."""
+    return ThrowModel(part=part.geometry(pose), arm=arm_model(layout), gravity=layout.data.gravity_mps2)

@@ -1,0 +1,290 @@
+"""Pydantic models of the files a user writes: parts and layouts.
+
+These models describe the FILES, not the physics: keys carry their units as
+the user writes them (``length_mm``, ``theta_max_deg``), and the conversion
+to SI happens once, in :mod:`cell.task.load`. They are the one source of
+truth for validation and for the JSON Schema that ``cell schema`` exports
+(see :data:`SCHEMAS`), so every field has a description.
+
+Models are frozen and hold tuples, not lists. Cross-field checks raise
+:class:`FieldError` (or several at once, :class:`FieldErrors`), which names
+the offending field relative to the model that raised it; the loader uses
+that path to point the message at the right ``file:line:col``.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
+
+# --------------------------------------------------------------------------- basics
+
+
+class FieldError(ValueError):
+    """A validation failure that names the field it is about.
+
+    Parameters
+    ----------
+    path : tuple of str and int — field path relative to the model (or field)
+        whose validator raises it; ``()`` for the model itself.
+    message : str — short, lower-case, e.g. ``"must be > theta_min_deg (-90)"``.
+    """
+
+    def __init__(self, path: tuple[str | int, ...], message: str) -> None:
+        super().__init__(message)
+        self.path = tuple(path)
+        self.message = message
+
+
+class FieldErrors(ValueError):
+    """Several :class:`FieldError` found by one validator, reported together."""
+
+    def __init__(self, errors: list[FieldError]) -> None:
+        super().__init__("; ".join(e.message for e in errors))
+        self.errors = list(errors)
+
+
+def _raise_all(errors: list[FieldError]) -> None:
+    if len(errors) == 1:
+        raise errors[0]
+    if errors:
+        raise FieldErrors(errors)
+
+
+class _File(BaseModel):
+    """Base of every file model: immutable, unknown keys rejected, finite numbers."""
+
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+# Strict scalars: YAML already typed them, so "18" or `yes` is not a number.
+Number = Annotated[float, Strict()]
+Positive = Annotated[float, Strict(), Field(gt=0)]
+Text = Annotated[str, Strict()]
+Name = Annotated[str, Strict(), Field(pattern=r"^[A-Za-z0-9_.\-]+$", min_length=1)]
+Axis = Literal["+x", "-x", "+y", "-y", "+z", "-z"]
+
+_AXES: tuple[str, ...] = ("+x", "-x", "+y", "-y", "+z", "-z")
+
+
+def _exactly_one(model: BaseModel, names: tuple[str, ...]) -> FieldError | None:
+    """The FieldError if not exactly one of the optional fields ``names`` is set, else None."""
+    given = [n for n in names if getattr(model, n) is not None]
+    if len(given) == 1:
+        return None
+    if not given:
+        if len(names) == 1:
+            return FieldError((names[0],), "required key missing")
+        return FieldError((), f"one of {' / '.join(names)} is required")
+    return FieldError((given[1],), f"give only one of {' / '.join(names)} (also got {given[0]})")
+
+
+def format_number(x: float) -> str:
+    """A number as the user would write it: ``90``, not ``90.0`` (strict floats turn ints into floats)."""
+    x = float(x)
+    return str(int(x)) if x.is_integer() and abs(x) < 1e15 else repr(x)
+
+
+_num = format_number
+
+
+# --------------------------------------------------------------------------- part files
+
+
+class MeshRef(_File):
+    """A mesh file of the part, in the part frame P."""
+
+    file: Text = Field(
+        min_length=1,
+        description="Mesh file (OBJ, STL, PLY, ...), relative to the part file's folder; "
+        "it must lie in that folder or below it.",
+    )
+    units: Literal["m", "mm"] = Field(description="Length unit of the mesh's vertices: m or mm. Never guessed.")
+
+
+class Shape(_File):
+    """A generated shape in the part frame P, centred on its centre of mass."""
+
+    box_mm: tuple[Positive, Positive, Positive] | None = Field(
+        default=None,
+        description="Box edge lengths along the part's x, y, z axes [mm].",
+    )
+
+    @model_validator(mode="after")
+    def _one_kind(self) -> Shape:
+        _raise_all([e for e in [_exactly_one(self, ("box_mm",))] if e])
+        return self
+
+
+class RestingPose(_File):
+    """One face the part can rest on, named by the part axes that point down and outward."""
+
+    name: Name = Field(description="Name of the pose, used by jobs (e.g. flat, on_end).")
+    down: Axis = Field(description="Part axis that points down onto the arm: one of +x -x +y -y +z -z.")
+    outward: Axis = Field(
+        description="Part axis that points along the arm, away from the pivot; perpendicular to down."
+    )
+
+    @model_validator(mode="after")
+    def _perpendicular(self) -> RestingPose:
+        if self.down[1] == self.outward[1]:
+            allowed = ", ".join(a for a in _AXES if a[1] != self.down[1])
+            raise FieldError(("outward",), f"must be perpendicular to down ({self.down}): one of {allowed}")
+        return self
+
+
+class PartFile(_File):
+    """A part file (``parts/*.yaml``): one rigid, homogeneous part and its resting poses."""
+
+    name: Name = Field(description="Name of the part, used by jobs and pallets.")
+    mass_kg: Number | None = Field(default=None, gt=0, description="Total mass [kg] (or give density_kgpm3).")
+    density_kgpm3: Number | None = Field(
+        default=None, gt=0, description="Homogeneous density [kg/m³]; the mass follows from the volume."
+    )
+    mesh: MeshRef | None = Field(default=None, description="The part's mesh (or give shape).")
+    shape: Shape | None = Field(default=None, description="A generated shape (or give mesh).")
+    resting_poses: tuple[RestingPose, ...] = Field(
+        min_length=1, description="Faces the part can rest on; the first is the default."
+    )
+
+    @field_validator("resting_poses")
+    @classmethod
+    def _unique_names(cls, poses: tuple[RestingPose, ...]) -> tuple[RestingPose, ...]:
+        seen: dict[str, int] = {}
+        for i, pose in enumerate(poses):
+            if pose.name in seen:
+                raise FieldError(
+                    (i, "name"), f"duplicate pose name {pose.name!r} (also resting_poses[{seen[pose.name]}])"
+                )
+            seen[pose.name] = i
+        return poses
+
+    @model_validator(mode="after")
+    def _one_of_each(self) -> PartFile:
+        checks = [_exactly_one(self, ("mass_kg", "density_kgpm3")), _exactly_one(self, ("mesh", "shape"))]
+        _raise_all([e for e in checks if e])
+        return self
+
+
+# --------------------------------------------------------------------------- layout files
+
+
+class Plate(_File):
+    """The arm's main plate: a homogeneous box whose top surface passes through the pivot."""
+
+    length_mm: Number = Field(gt=0, description="Length along the arm [mm].")
+    width_mm: Number = Field(gt=0, description="Width across the throwing plane [mm].")
+    thickness_mm: Number = Field(gt=0, description="Thickness, below the top surface [mm].")
+    density_kgpm3: Number = Field(gt=0, description="Density [kg/m³] (aluminium: 2700).")
+
+
+class Torque(_File):
+    """Actuator torque limit: the peak torque and the torque–speed curve ξ of eq (10)."""
+
+    peak_Nm: Number = Field(gt=0, description="Largest joint torque, at standstill [N m].")
+    speed_curve: tuple[tuple[Number, Number], ...] = Field(
+        min_length=2,
+        description="Points (fraction of theta_dot_max, fraction of peak_Nm), piecewise linear: speeds from "
+        "0 to 1, increasing; torques from 1, positive, non-increasing and concave.",
+    )
+
+    @field_validator("speed_curve")
+    @classmethod
+    def _curve_rules(cls, pts: tuple[tuple[float, float], ...]) -> tuple[tuple[float, float], ...]:
+        if pts[0][0] != 0.0:
+            raise FieldError((0, 0), f"the curve must start at speed 0 (got {_num(pts[0][0])})")
+        if pts[-1][0] != 1.0:
+            raise FieldError((len(pts) - 1, 0), f"the curve must end at speed 1 = theta_dot_max (got {_num(pts[-1][0])})")
+        if pts[0][1] != 1.0:
+            raise FieldError((0, 1), f"the torque at standstill must be 1 = peak_Nm (got {_num(pts[0][1])})")
+        for i in range(1, len(pts)):
+            (w0, t0), (w1, t1) = pts[i - 1], pts[i]
+            if w1 <= w0:
+                raise FieldError((i, 0), f"speeds must increase (got {_num(w1)} after {_num(w0)})")
+            if t1 <= 0:
+                raise FieldError((i, 1), f"torque fractions must be > 0 (got {_num(t1)})")
+            if t1 > t0:
+                raise FieldError((i, 1), f"torque fractions must not increase with speed (got {_num(t1)} after {_num(t0)})")
+        slopes = [(pts[i][1] - pts[i - 1][1]) / (pts[i][0] - pts[i - 1][0]) for i in range(1, len(pts))]
+        for i in range(1, len(slopes)):
+            if slopes[i] > slopes[i - 1] + 1e-12:
+                raise FieldError(
+                    (i,), "the curve must be concave (each segment no flatter than the one before): "
+                    "this point lies below the line through its neighbours"
+                )
+        return pts
+
+
+class ThrowerPlate(_File):
+    """The thin plate under the part; sliding it along the arm sets the throwing radius."""
+
+    thickness_mm: Number = Field(ge=0, description="Thickness [mm]: the part rests this far above the arm's top surface.")
+    radius_min_mm: Number = Field(gt=0, description="Smallest throwing radius (part CoM from the pivot, along the arm) [mm].")
+    radius_max_mm: Number = Field(gt=0, description="Largest throwing radius [mm].")
+
+    @model_validator(mode="after")
+    def _ordered(self) -> ThrowerPlate:
+        if self.radius_max_mm < self.radius_min_mm:
+            raise FieldError(
+                ("radius_max_mm",), f"must be >= radius_min_mm ({_num(self.radius_min_mm)}) (got {_num(self.radius_max_mm)})"
+            )
+        return self
+
+
+class Stoppers(_File):
+    """The stoppers that keep the part from sliding on the thin plate."""
+
+    height_mm: Number = Field(ge=0, description="Height above the thin plate [mm].")
+
+
+class Arm(_File):
+    """The one-joint arm: plate, joint limits, actuator, friction, thin plate and stoppers."""
+
+    plate: Plate = Field(description="The arm's main plate.")
+    pivot_offset_mm: Number = Field(
+        default=0.0, description="Pivot position along the plate from its centre, outward positive [mm]; 0 = centrally mounted."
+    )
+    extra_inertia_kgm2: Number = Field(
+        default=0.0, ge=0, description="Rotor/gear (and anything else not modelled) inertia reflected to the joint [kg m²]."
+    )
+    theta_min_deg: Number = Field(ge=-90, le=90, description="Lower joint limit [deg], within ±90.")
+    theta_max_deg: Number = Field(ge=-90, le=90, description="Upper joint limit [deg], within ±90.")
+    theta_dot_max_deg_s: Number = Field(gt=0, description="Joint speed limit, both directions [deg/s].")
+    torque: Torque = Field(description="Actuator torque limit.")
+    viscous_friction_Nms: Number = Field(default=0.0, ge=0, description="Viscous joint friction [N m s/rad].")
+    thrower_plate: ThrowerPlate = Field(description="The thin plate under the part.")
+    stoppers: Stoppers = Field(description="The stoppers on the thin plate.")
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Arm:
+        errors = []
+        if self.theta_max_deg <= self.theta_min_deg:
+            errors.append(FieldError(
+                ("theta_max_deg",), f"must be > theta_min_deg ({_num(self.theta_min_deg)}) (got {_num(self.theta_max_deg)})"
+            ))
+        half = self.plate.length_mm / 2
+        if abs(self.pivot_offset_mm) >= half:
+            errors.append(FieldError(
+                ("pivot_offset_mm",), f"the pivot must lie on the plate: |offset| < {_num(half)} (got {_num(self.pivot_offset_mm)})"
+            ))
+        elif self.thrower_plate.radius_max_mm > half - self.pivot_offset_mm:
+            errors.append(FieldError(
+                ("thrower_plate", "radius_max_mm"),
+                f"must be <= {_num(half - self.pivot_offset_mm)}, the plate's outer end from the pivot "
+                f"(got {_num(self.thrower_plate.radius_max_mm)})",
+            ))
+        _raise_all(errors)
+        return self
+
+
+class LayoutFile(_File):
+    """A layout file (``layouts/*.yaml``): the workcell, starting with its arm."""
+
+    name: Name = Field(description="Name of the layout.")
+    gravity_mps2: Number = Field(default=9.81, gt=0, description="Gravitational acceleration [m/s²].")
+    arm: Arm = Field(description="The one-joint throwing arm.")
+
+
+# Every file kind, by the name `cell schema` will export it under.
+SCHEMAS: dict[str, type[BaseModel]] = {"part": PartFile, "layout": LayoutFile}

@@ -1,0 +1,102 @@
+"""`cell plan` as a user runs it: JSON contract, exit codes, one-line errors."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cell.cli import main
+from cell.model import flight_map, wrap_angle
+
+
+def run(capsys, *argv):
+    """Exit code, stdout and stderr of ``cell *argv``, whether main returns or exits."""
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err
+
+
+def test_paper_goal_json(capsys):
+    code, out, err = run(capsys, "plan", "--goal", "0", "0.4", "150", "0", "--json", "--starts", "6")
+    assert code == 0, err
+    plan = json.loads(out)  # exactly one JSON object
+    assert plan["status"] == "optimal" and plan["feasible"] is True and plan["reason"] is None
+    assert plan["method"] == "sqp" and plan["objective_name"] == "maxmin"
+    assert plan["goal"] == {"x": 0.0, "y": 0.4, "phi": pytest.approx(np.radians(150)), "ydot": 0.0}
+    rel = plan["release"]
+    assert set(rel) == {"theta", "theta_dot", "radius", "flight_time", "time"}
+    assert abs(rel["theta"] - 0.346) < 0.03 and abs(rel["theta_dot"] - 9.28) < 0.15
+    assert set(plan["margins"]) == {"N", "M_A", "M_B", "theta", "theta_dot", "tau"}
+    assert all(v > 0 for v in plan["margins"].values())
+    assert set(plan["part"]) == {"mass", "inertia", "d", "l_A", "l_B"} and plan["gravity"] == 9.81
+    s = plan["samples"]
+    assert len(s["t"]) >= 200 and all(len(s[k]) == len(s["t"]) for k in ("theta", "theta_dot", "theta_ddot", "tau"))
+    assert s["t"][0] == 0.0 and s["t"][-1] == pytest.approx(rel["time"])
+    assert s["theta_dot"][0] == pytest.approx(0.0, abs=1e-9)
+    # the release state — the samples' last point — reproduces the goal through the flight model
+    u = [s["theta"][-1], s["theta_dot"][-1], rel["radius"], rel["flight_time"]]
+    z = flight_map(u, plan["part"]["d"], plan["gravity"])
+    err_z = z - [0.0, 0.4, np.radians(150), 0.0]
+    err_z[2] = wrap_angle(err_z[2])
+    assert np.max(np.abs(err_z)) < 1e-6
+    assert plan["start"]["theta"] == pytest.approx(s["theta"][0])
+    assert plan["solve_time_s"] > 0
+
+
+def test_summary_is_readable(capsys):
+    code, out, _ = run(capsys, "plan", "--goal", "0", "0.4", "150", "0", "--starts", "3")
+    assert code == 0
+    assert "status    optimal" in out and "release" in out and "M_A" in out
+
+
+def test_unreachable_goal_exits_1_with_the_reason(capsys):
+    code, out, err = run(capsys, "plan", "--goal", "2", "0", "120", "-4", "--json")
+    assert code == 1
+    plan = json.loads(out)
+    assert plan["status"] == "infeasible" and plan["feasible"] is False
+    assert "exceeds θ̇_max 12.57 rad/s" in plan["reason"]
+    assert err.count("\n") == 1 and "infeasible" in err
+
+
+@pytest.mark.parametrize(
+    "argv, fragment",
+    [
+        (["plan", "--goal", "0", "0.4", "150"], "expected 4 arguments"),
+        (["plan", "--goal", "0", "zero", "150", "0"], "not a number"),
+        (["plan", "--goal", "0", "inf", "150", "0"], "not a finite number"),
+        (["plan", "--goal", "0", "0.4", "150", "0", "--objective", "fast"], "invalid choice"),
+        (["plan", "--goal", "0", "0.4", "150", "0", "--cell", "no/such/cell.yaml"], "no/such/cell.yaml: file not found"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(capsys, argv, fragment):
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    assert fragment in err and err.count("\n") == 1 and "Traceback" not in err
+    assert out == ""
+
+
+def test_bad_layout_file_points_at_the_line(capsys, tmp_path):
+    bad = tmp_path / "cell.yaml"
+    bad.write_text("name: x\narm:\n  plate: {length_mm: -620}\n")
+    code, out, err = run(capsys, "plan", "--goal", "0", "0.4", "150", "0", "--cell", str(bad))
+    assert code == 2 and out == ""
+    assert f"{bad}:3:11: arm.plate.length_mm: must be > 0 (got -620)" in err.splitlines()
+
+
+CONSOLE_SCRIPT = Path(sys.executable).parent / "cell"
+
+
+@pytest.mark.skipif(not CONSOLE_SCRIPT.exists(), reason="console script not installed beside this Python")
+def test_console_script_runs():
+    proc = subprocess.run(
+        [str(CONSOLE_SCRIPT), "plan", "--goal", "0", "0.4", "150", "0", "--json", "--starts", "2"],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["feasible"] is True
