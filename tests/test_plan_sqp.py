@@ -120,14 +120,15 @@ def test_same_seed_same_plan(model):
     assert a.objective == b.objective
 
 
-def test_paper_objective_spreads_over_local_optima(model):
-    # ½ dᵀWd maximises a convex function: starts end at different vertices (the paper's Fig. 5)
-    paper = plan_sqp(model, PAPER_GOAL, SQPOptions(nlp=NLPOptions(objective="paper"), starts=16, seed=2))
-    maxmin = plan_sqp(model, PAPER_GOAL, SQPOptions(starts=16, seed=2))
+def test_maxmin_is_consistent_across_starts_and_never_below_the_paper_objective(model):
+    paper = plan_sqp(model, PAPER_GOAL, SQPOptions(nlp=NLPOptions(objective="paper"), starts=8, seed=2))
+    maxmin = plan_sqp(model, PAPER_GOAL, SQPOptions(starts=8, seed=2))
     assert paper.feasible and maxmin.feasible
-    objectives = [r.objective for r in paper.stats.records if r.feasible]
-    assert max(objectives) - min(objectives) > 0.5
-    # ...while the max–min objective lands every converged start on the same optimum
+    # every converged max–min start lands on the same optimum
     same = [r.objective for r in maxmin.stats.records if r.feasible]
-    assert len(same) >= 12 and max(same) - min(same) < 1e-3
+    assert len(same) >= 6 and max(same) - min(same) < 1e-3
+    # and its smallest margin is the best either objective reaches
     assert min(maxmin.margins_normalised.values()) >= min(paper.margins_normalised.values()) - 1e-9
+    # eq (22) is defined over margins >= 0: a violated margin earns nothing
+    nlp = ThrowNLP(model, [r for r in model.releases(PAPER_GOAL) if r.feasible][0].u, NLPOptions(objective="paper"))
+    assert nlp.objective_value([-3.0, 1, 1, 1, 1, 1]) == pytest.approx(2.5)

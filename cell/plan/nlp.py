@@ -29,6 +29,7 @@ from ..model import GROUPS, ConstraintSet, ThrowModel, bspline, throw_constraint
 
 OBJECTIVES = ("maxmin", "paper")
 MARGIN_CAP = 10.0  # normalised margins beyond this mean nothing; keeps the box bounded
+PAPER_START_MARGIN = 0.05  # smallest starting margin for the ``paper`` objective (see with_margins)
 
 
 @dataclass(frozen=True)
@@ -104,6 +105,7 @@ class ThrowNLP:
         """The objective (as maximised) for given normalised margins (6,)."""
         m = np.minimum(np.asarray(margins_normalised, float), MARGIN_CAP)
         if self.options.objective == "paper":
+            m = np.maximum(m, 0.0)  # eq (22) is defined over margins ≥ 0
             return 0.5 * float(m @ m)
         return float(m.min() + self.options.tie_break * m.sum())
 
@@ -200,7 +202,11 @@ class ThrowNLP:
         S = self.cons.slacks(th, w, a)
         static = self.cons.slacks(self.P0 @ ctrl, 0.0, 0.0, rows=self.grasp)
         m = np.minimum(self.cons.group_margins(S), self.cons.group_margins(static, rows=self.grasp))
-        m = np.clip(m, 0.0 if self.options.objective == "paper" else -MARGIN_CAP, MARGIN_CAP)
+        if self.options.objective == "paper":
+            # d̃ = 0 is a stationary point of −½d̃ᵀd̃: never start a margin there
+            m = np.clip(m, PAPER_START_MARGIN, MARGIN_CAP)
+        else:
+            m = np.clip(m, -MARGIN_CAP, MARGIN_CAP)
         x[self.i_m : self.i_m + 6] = m
         x[self.i_s] = 0.0 if self.options.objective == "paper" else m.min()
         return x

@@ -26,6 +26,9 @@ from .reasons import unreachable_reason
 from .verify import DENSE_PER_SEGMENT, Verification, verify
 
 
+SLSQP_LINESEARCH_STALL = 8  # scipy's SLSQP exit mode for a failed line search
+
+
 @dataclass(frozen=True)
 class SQPOptions:
     nlp: NLPOptions = field(default_factory=NLPOptions)
@@ -63,8 +66,17 @@ def solve_once(nlp: ThrowNLP, x0: np.ndarray, options: SQPOptions):
             ],
             options={"maxiter": options.max_iter, "ftol": options.ftol},
         )
-    ok = bool(res.success) and bool(np.all(np.isfinite(res.x)))
+    ok = bool(np.all(np.isfinite(res.x))) and (
+        bool(res.success)
+        # "Positive directional derivative for linesearch": SLSQP stalls at a
+        # point it cannot improve in floating point; accept it when it is feasible
+        or (res.status == SLSQP_LINESEARCH_STALL and _nlp_feasible(nlp, res.x))
+    )
     return res.x, ok, int(res.nit), str(res.message)
+
+
+def _nlp_feasible(nlp: ThrowNLP, x, tol: float = 1e-8) -> bool:
+    return bool(np.max(np.abs(nlp.eq(x))) <= tol and np.min(nlp.ineq(x)) >= -tol)
 
 
 def trajectory_of(nlp: ThrowNLP, x) -> Trajectory:
