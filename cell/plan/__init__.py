@@ -5,6 +5,7 @@ No pybullet, no mcap: planning imports only the model and solvers.
 
 from .nlp import NLPOptions, OBJECTIVES, ThrowNLP
 from .result import ConstraintReport, PlanResult, PlanStatus, Release, Samples, SolverStats, StartRecord, Trajectory
+from .planner import DEFAULT_METHOD, METHODS, Planner, plan
 from .sqp import SQPOptions, plan_sqp
 from .verify import Verification, verify
 
@@ -20,6 +21,10 @@ __all__ = [
     "SolverStats",
     "StartRecord",
     "Trajectory",
+    "DEFAULT_METHOD",
+    "METHODS",
+    "Planner",
+    "plan",
     "SQPOptions",
     "plan_sqp",
     "Verification",

@@ -1,0 +1,27 @@
+"""One entry point over every planner, for the learner, the task layer and the CLI."""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+
+from ..model import ThrowModel
+from .result import PlanResult
+from .sqp import SQPOptions, plan_sqp
+
+METHODS = ("sqp",)
+DEFAULT_METHOD = "sqp"
+
+
+class Planner(Protocol):
+    """Anything that plans a throw of ``model``'s part to goal z = (x, y, φ, ẏ) [m, m, rad, m/s]."""
+
+    def __call__(self, model: ThrowModel, goal: np.ndarray) -> PlanResult: ...
+
+
+def plan(model: ThrowModel, goal, method: str = DEFAULT_METHOD, seed: int = 0) -> PlanResult:
+    """Plan with the named method and its default options."""
+    if method == "sqp":
+        return plan_sqp(model, np.asarray(goal, float), SQPOptions(seed=seed))
+    raise ValueError(f"unknown planning method {method!r} (expected one of {', '.join(METHODS)})")
