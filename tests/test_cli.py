@@ -23,11 +23,14 @@ def run(capsys, *argv):
 
 
 def test_paper_goal_json(capsys):
-    code, out, err = run(capsys, "plan", "--goal", "0", "0.4", "150", "0", "--json", "--starts", "6")
+    code, out, err = run(capsys, "plan", "--goal", "0", "0.4", "150", "0", "--json")
     assert code == 0, err
     plan = json.loads(out)  # exactly one JSON object
     assert plan["status"] == "optimal" and plan["feasible"] is True and plan["reason"] is None
-    assert plan["method"] == "sqp" and plan["objective_name"] == "maxmin"
+    assert plan["method"] == "convex" and plan["objective_name"] == "maxmin"
+    assert plan["certificate"]["gap"] < 1e-3 and plan["certificate"]["upper_bound"] > 0
+    search = plan["start_search"]
+    assert len(search["theta"]) == len(search["objective"]) >= 7
     assert plan["goal"] == {"x": 0.0, "y": 0.4, "phi": pytest.approx(np.radians(150)), "ydot": 0.0}
     rel = plan["release"]
     assert set(rel) == {"theta", "theta_dot", "radius", "flight_time", "time"}
@@ -49,10 +52,29 @@ def test_paper_goal_json(capsys):
     assert plan["solve_time_s"] > 0
 
 
+def test_the_papers_sqp_is_a_method(capsys):
+    code, out, err = run(capsys, "plan", "--goal", "0", "0.4", "150", "0", "--json", "--method", "sqp", "--starts", "4")
+    assert code == 0, err
+    plan = json.loads(out)
+    assert plan["method"] == "sqp" and plan["feasible"] and "certificate" not in plan
+    assert len(plan["solver"]["start_objectives"]) == 4
+
+
+def test_ydot_window_json(capsys):
+    code, out, err = run(capsys, "plan", "--ydot-window", "0", "0.4", "150", "--json")
+    assert code == 0, err
+    w = json.loads(out)
+    assert len(w["windows"]) == 1 and w["windows"][0][0] < 0 < w["windows"][0][1]
+    assert len(w["grid"]) == len(w["margin"]) and 0.0 in w["grid"]
+    inside = [m for v, m in zip(w["grid"], w["margin"]) if w["windows"][0][0] <= v <= w["windows"][0][1]]
+    assert inside and all(m > 0 for m in inside)
+    assert all(m is None or m <= 0 for v, m in zip(w["grid"], w["margin"]) if v > w["windows"][0][1])
+
+
 def test_summary_is_readable(capsys):
-    code, out, _ = run(capsys, "plan", "--goal", "0", "0.4", "150", "0", "--starts", "3")
+    code, out, _ = run(capsys, "plan", "--goal", "0", "0.4", "150", "0")
     assert code == 0
-    assert "status    optimal" in out and "release" in out and "M_A" in out
+    assert "status    optimal" in out and "release" in out and "M_A" in out and "bound" in out
 
 
 def test_unreachable_goal_exits_1_with_the_reason(capsys):
@@ -71,6 +93,8 @@ def test_unreachable_goal_exits_1_with_the_reason(capsys):
         (["plan", "--goal", "0", "zero", "150", "0"], "not a number"),
         (["plan", "--goal", "0", "inf", "150", "0"], "not a finite number"),
         (["plan", "--goal", "0", "0.4", "150", "0", "--objective", "fast"], "invalid choice"),
+        (["plan", "--goal", "0", "0.4", "150", "0", "--objective", "paper"], "needs --method sqp"),
+        (["plan", "--goal", "0", "0.4", "150", "0", "--ydot-window", "0", "0.4", "150"], "not allowed with"),
         (["plan", "--goal", "0", "0.4", "150", "0", "--cell", "no/such/cell.yaml"], "no/such/cell.yaml: file not found"),
     ],
 )

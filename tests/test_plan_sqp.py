@@ -6,6 +6,7 @@ import pytest
 from cell.model import bspline, flight_map, wrap_angle
 from cell.plan import NLPOptions, PlanStatus, SQPOptions, ThrowNLP, plan_sqp
 from conftest import PAPER_GOAL
+from truth import independent_slacks
 
 
 def _fd_jacobian(f, x, h=1e-7):
@@ -23,27 +24,6 @@ def test_analytic_gradients_match_finite_differences(model, objective):
         np.testing.assert_allclose(nlp.eq_jac(x), _fd_jacobian(nlp.eq, x), atol=1e-8)
         g = nlp.objective(x)[1]
         np.testing.assert_allclose(g, _fd_jacobian(lambda y: np.array([nlp.objective(y)[0]]), x)[0], atol=1e-7)
-
-
-def independent_slacks(model, radius, t, th, w, a):
-    """(4)–(9) typed out again from the paper (with the plate: e = d − plate), not via the model's forms."""
-    p, arm, g, d = model.part, model.arm, model.gravity, model.d
-    m, J, lA, lB, e = p.mass, p.inertia, p.l_A, p.l_B, p.height
-    c, s = np.cos(th), np.sin(th)
-    N = m * radius * a - m * d * w**2 + m * g * c
-    MA = (J - m * lA * radius + m * e * d) * a + m * (lA * d + e * radius) * w**2 - m * g * (lA * c + e * s)
-    MB = (J + m * lB * radius + m * e * d) * a + m * (e * radius - lB * d) * w**2 + m * g * (lB * c - e * s)
-    J_R = arm.inertia + J + m * (radius**2 + d**2)
-    tau = J_R * a + arm.viscous_friction * w + g * (m * radius * c - (arm.first_moment_v + m * d) * s)
-    tau_lim = np.interp(np.abs(w), arm.torque_curve.speeds, arm.torque_curve.torques)
-    return {
-        "N": N,
-        "M_A": -MA,
-        "M_B": MB,
-        "theta": np.minimum(th - arm.theta_min, arm.theta_max - th),
-        "theta_dot": arm.theta_dot_max - np.abs(w),
-        "tau": tau_lim - np.abs(tau),
-    }
 
 
 @pytest.fixture(scope="module")

@@ -44,6 +44,12 @@ class ConstraintSet:
     groups: np.ndarray
     coeffs: np.ndarray
     scales: np.ndarray
+    speed_side: np.ndarray  # (k,) int: +1 / −1 rows that can bind only for θ̇ ≥ 0 / θ̇ ≤ 0, 0 always
+
+    @property
+    def forward_rows(self) -> np.ndarray:
+        """Rows that matter for a motion with θ̇ ≥ 0 (the others are implied there)."""
+        return np.flatnonzero(self.speed_side >= 0)
 
     @property
     def grasp_rows(self) -> np.ndarray:
@@ -81,11 +87,13 @@ def throw_constraints(model: ThrowModel, radius: float) -> ConstraintSet:
     names: list[str] = []
     groups: list[int] = []
     rows: list[np.ndarray] = []
+    sides: list[int] = []
 
-    def add(name: str, group: int, row: np.ndarray) -> None:
+    def add(name: str, group: int, row: np.ndarray, side: int = 0) -> None:
         names.append(name)
         groups.append(group)
         rows.append(row / scales[group])
+        sides.append(side)
 
     add("N>0", 0, grasp[0])
     add("M_A<0", 1, -grasp[1])
@@ -99,12 +107,12 @@ def throw_constraints(model: ThrowModel, radius: float) -> ConstraintSet:
     w[W] = 1.0
     add("theta>=min", 3, th - arm.theta_min * one)
     add("theta<=max", 3, arm.theta_max * one - th)
-    add("theta_dot>=-max", 4, w + arm.theta_dot_max * one)
-    add("theta_dot<=max", 4, arm.theta_dot_max * one - w)
+    add("theta_dot>=-max", 4, w + arm.theta_dot_max * one, side=-1)
+    add("theta_dot<=max", 4, arm.theta_dot_max * one - w, side=+1)
     a_k, b_k = arm.torque_curve.pieces()
     for k, (a, b) in enumerate(zip(a_k, b_k)):
         for sign, label in ((1.0, "+"), (-1.0, "-")):
             xi = a * one + sign * b * w  # a + b|θ̇| for this sign of θ̇
-            add(f"tau<=xi[{k}]{label}", 5, xi - tau)
-            add(f"tau>=-xi[{k}]{label}", 5, xi + tau)
-    return ConstraintSet(tuple(names), np.array(groups), np.array(rows), scales)
+            add(f"tau<=xi[{k}]{label}", 5, xi - tau, side=int(sign))
+            add(f"tau>=-xi[{k}]{label}", 5, xi + tau, side=int(sign))
+    return ConstraintSet(tuple(names), np.array(groups), np.array(rows), scales, np.array(sides))

@@ -35,7 +35,7 @@ PAPER_START_MARGIN = 0.05  # smallest starting margin for the ``paper`` objectiv
 @dataclass(frozen=True)
 class NLPOptions:
     n_segments: int = 10
-    dt_min: float = 0.005  # s: a 50 ms throw is already at the torque limit
+    dt_min: float = 0.001  # s: a 10 ms throw; the phase-plane optimum can be a 25 ms full-torque flick
     dt_max: float = 0.100  # s: the paper's Δt_max
     objective: str = "maxmin"
     tie_break: float = 1e-3  # ε: weight of Σ d̃ beside the smallest margin

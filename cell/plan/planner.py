@@ -7,11 +7,12 @@ from typing import Protocol
 import numpy as np
 
 from ..model import ThrowModel
+from .convex import ConvexOptions, plan_convex
 from .result import PlanResult
 from .sqp import SQPOptions, plan_sqp
 
-METHODS = ("sqp",)
-DEFAULT_METHOD = "sqp"
+METHODS = ("convex", "sqp")
+DEFAULT_METHOD = "convex"  # tools/bench_plan.py: same optimum as 64 SQP starts, ~30× faster
 
 
 class Planner(Protocol):
@@ -21,7 +22,10 @@ class Planner(Protocol):
 
 
 def plan(model: ThrowModel, goal, method: str = DEFAULT_METHOD, seed: int = 0) -> PlanResult:
-    """Plan with the named method and its default options."""
+    """Plan with the named method and its default options (``seed``: the SQP's random starts)."""
+    goal = np.asarray(goal, float)
+    if method == "convex":
+        return plan_convex(model, goal, ConvexOptions())
     if method == "sqp":
-        return plan_sqp(model, np.asarray(goal, float), SQPOptions(seed=seed))
+        return plan_sqp(model, goal, SQPOptions(seed=seed))
     raise ValueError(f"unknown planning method {method!r} (expected one of {', '.join(METHODS)})")

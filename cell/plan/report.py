@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from ..model import GROUPS, ThrowModel
-from .result import PlanResult, _display
+from .result import PlanResult, display
 
 
 def _num(value) -> float | None:
@@ -70,7 +70,37 @@ def plan_to_dict(result: PlanResult, model: ThrowModel) -> dict:
         },
         "solve_time_s": result.stats.solve_time_s,
     }
+    if result.certificate is not None:
+        out["certificate"] = {"upper_bound": _num(result.certificate.upper_bound), "gap": _num(result.certificate.gap)}
+    if result.start_search is not None:
+        out["start_search"] = {
+            "theta": [float(t) for t in result.start_search.theta],
+            "objective": [_num(v) for v in result.start_search.objective],
+        }
     return out
+
+
+def windows_to_dict(w) -> dict:
+    """The JSON object of ``cell plan --ydot-window --json``."""
+    return {
+        "goal": {"x": w.x, "y": w.y, "phi": w.phi},
+        "windows": [[lo, hi] for lo, hi in w.windows],
+        "window_margins": list(w.window_margins),
+        "best_ydot": w.best_ydot,
+        "grid": [float(v) for v in w.grid],
+        "margin": [_num(v) for v in w.margin],
+    }
+
+
+def format_windows(w) -> str:
+    lines = [f"goal      x = {w.x:.4f} m, y = {w.y:.4f} m, φ = {np.degrees(w.phi):.2f}°"]
+    if not w.windows:
+        lines.append("windows   none: no vertical velocity at this goal gives a feasible throw")
+    for (lo, hi), m in zip(w.windows, w.window_margins):
+        lines.append(f"window    ẏ ∈ [{lo:+.3f}, {hi:+.3f}] m/s, smallest margin across it {m:.3f} of scale")
+    if w.best_ydot is not None:
+        lines.append(f"best      ẏ = {w.best_ydot:+.2f} m/s (largest margin {np.nanmax(w.margin):.3f})")
+    return "\n".join(lines)
 
 
 def _report(r) -> dict:
@@ -94,15 +124,24 @@ def format_summary(result: PlanResult, model: ThrowModel) -> str:
     if result.margins is not None:
         lines.append(f"margins   ({result.objective_name} objective {result.objective:.4g}; dense grid, slack > 0 holds)")
         for g in GROUPS:
-            value, unit = _display(g, result.margins[g])
+            value, unit = display(g, result.margins[g])
             lines.append(f"  {g:<10}{value:>10.3f} {unit:<6} ({result.margins_normalised[g]:+.3f} of scale)")
     for r in result.binding[:3]:
         lines.append(f"binding   {r.describe()}")
     for r in result.violated[:3]:
         lines.append(f"violated  {r.describe()}")
+    if result.certificate is not None and np.isfinite(result.certificate.gap):
+        c = result.certificate
+        lines.append(f"optimal   smallest margin within {c.gap:.2e} of the bound {c.upper_bound:.4f} set by the release instant")
     s = result.stats
-    lines.append(
-        f"solver    {s.solver}: {s.feasible}/{s.starts} starts feasible, {s.converged} converged, "
-        f"{s.iterations} iterations, {s.solve_time_s * 1e3:.0f} ms"
-    )
+    if result.method == "convex":
+        lines.append(
+            f"solver    {s.solver}: {s.starts} phase-plane solves (start-angle search and final), "
+            f"then {s.iterations} SLSQP iterations polishing the B-spline, {s.solve_time_s * 1e3:.0f} ms"
+        )
+    else:
+        lines.append(
+            f"solver    {s.solver}: {s.feasible}/{s.starts} starts feasible, {s.converged} converged, "
+            f"{s.iterations} iterations, {s.solve_time_s * 1e3:.0f} ms"
+        )
     return "\n".join(lines)

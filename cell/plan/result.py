@@ -63,12 +63,12 @@ class ConstraintReport:
 
     def describe(self) -> str:
         when = "at rest before the motion" if np.isnan(self.time) else f"at t = {self.time:.3f} s"
-        value, unit = _display(self.group, self.slack)
+        value, unit = display(self.group, self.slack)
         verb = "slack" if self.slack >= 0 else "violated by"
         return f"{self.name}: {verb} {abs(value):.3g} {unit} {when}"
 
 
-def _display(group: str, value: float) -> tuple[float, str]:
+def display(group: str, value: float) -> tuple[float, str]:
     return {
         "N": (value, "N"),
         "M_A": (value * 1e3, "mN·m"),
@@ -118,6 +118,22 @@ class SolverStats:
 
 
 @dataclass(frozen=True)
+class Optimality:
+    """How far a plan's smallest normalised margin is from the best any motion could reach."""
+
+    upper_bound: float  # from the release instant alone (see cell.plan.certificate)
+    gap: float  # upper_bound − the plan's smallest margin (≥ 0)
+
+
+@dataclass(frozen=True)
+class StartSearch:
+    """The objective as a function of the start angle, as evaluated by the search (sorted by θ_0)."""
+
+    theta: tuple[float, ...]
+    objective: tuple[float, ...]
+
+
+@dataclass(frozen=True)
 class PlanResult:
     """A plan for one goal z = (x, y, φ, ẏ).
 
@@ -141,6 +157,8 @@ class PlanResult:
     violated: tuple[ConstraintReport, ...] = ()
     samples: Samples | None = None
     stats: SolverStats = field(default_factory=lambda: SolverStats(solver="none"))
+    certificate: Optimality | None = None
+    start_search: StartSearch | None = None
 
     @property
     def feasible(self) -> bool:

@@ -41,7 +41,9 @@ class SQPOptions:
 
 
 @dataclass
-class _Solution:
+class SQPSolution:
+    """One start's outcome: the point, its NLP (with any added constraint points), the dense check."""
+
     x: np.ndarray
     nlp: ThrowNLP
     check: Verification
@@ -84,7 +86,8 @@ def trajectory_of(nlp: ThrowNLP, x) -> Trajectory:
     return Trajectory(np.array(ctrl), float(dt))
 
 
-def _solve_start(model, release_u, x0, options: SQPOptions) -> _Solution:
+def solve_from(model, release_u, x0, options: SQPOptions) -> SQPSolution:
+    """SLSQP from x0, then dense verification and up to ``refine_rounds`` exchange rounds."""
     nlp = ThrowNLP(model, release_u, options.nlp)
     x, converged, iterations, _ = solve_once(nlp, x0, options)
     check = verify(model, nlp.radius, trajectory_of(nlp, x))
@@ -102,7 +105,7 @@ def _solve_start(model, release_u, x0, options: SQPOptions) -> _Solution:
         iterations += more
         check = verify(model, nlp.radius, trajectory_of(nlp, x))
     objective = nlp.objective_value(check.margins_normalised)
-    return _Solution(x, nlp, check, objective, converged, iterations)
+    return SQPSolution(x, nlp, check, objective, converged, iterations)
 
 
 def _undercut_points(nlp: ThrowNLP, check: Verification, margins, slack_tol) -> np.ndarray:
@@ -134,15 +137,15 @@ def plan_sqp(model: ThrowModel, goal, options: SQPOptions = SQPOptions()) -> Pla
         )
     rng = np.random.default_rng(options.seed)
     records: list[StartRecord] = []
-    best: _Solution | None = None
-    least_bad: _Solution | None = None
+    best: SQPSolution | None = None
+    least_bad: SQPSolution | None = None
     for root in usable:
         base = ThrowNLP(model, root.u, options.nlp)
         for _ in range(options.starts):
             t0 = time.perf_counter()
-            sol = _solve_start(model, root.u, base.random_start(rng), options)
+            sol = solve_from(model, root.u, base.random_start(rng), options)
             ctrl, dt, _, _ = sol.nlp.split(sol.x)
-            feasible = bool(sol.converged and sol.check.feasible and _release_ok(model, goal, root.u, sol))
+            feasible = bool(sol.converged and sol.check.feasible and release_reproduces_goal(model, goal, root.u, sol))
             records.append(
                 StartRecord(
                     sol.objective, sol.converged, feasible, float(bspline.evaluate(ctrl, dt, [0.0])[0][0]),
@@ -163,7 +166,7 @@ def plan_sqp(model: ThrowModel, goal, options: SQPOptions = SQPOptions()) -> Pla
         records=tuple(records),
     )
     if best is not None:
-        return _result(PlanStatus.OPTIMAL, model, goal, objective_name, best, stats, None)
+        return plan_result(PlanStatus.OPTIMAL, model, goal, objective_name, best, stats, None)
     if least_bad is None:
         return PlanResult(
             PlanStatus.SOLVER_FAILED, "sqp", objective_name, float("nan"), goal,
@@ -171,10 +174,10 @@ def plan_sqp(model: ThrowModel, goal, options: SQPOptions = SQPOptions()) -> Pla
         )
     worst = min(least_bad.check.reports, key=lambda r: r.normalised)
     reason = f"no motion keeps every constraint: best of {len(records)} starts has {worst.describe()}"
-    return _result(PlanStatus.INFEASIBLE, model, goal, objective_name, least_bad, stats, reason)
+    return plan_result(PlanStatus.INFEASIBLE, model, goal, objective_name, least_bad, stats, reason)
 
 
-def _release_ok(model, goal, u, sol: _Solution) -> bool:
+def release_reproduces_goal(model, goal, u, sol: SQPSolution) -> bool:
     """The spline's end state reproduces the goal through the flight model to 1e-6."""
     traj = trajectory_of(sol.nlp, sol.x)
     th, w, _ = traj.evaluate([traj.duration])
@@ -182,13 +185,14 @@ def _release_ok(model, goal, u, sol: _Solution) -> bool:
     return bool(np.max(np.abs(goal_residual(u_plan, goal, model.d, model.gravity))) < 1e-6)
 
 
-def _result(status, model, goal, objective_name, sol: _Solution, stats, reason) -> PlanResult:
+def plan_result(status, model, goal, objective_name, sol: SQPSolution, stats, reason, method="sqp", **extra) -> PlanResult:
+    """A PlanResult from a verified B-spline solution (any planner that ends in one)."""
     nlp = sol.nlp
     traj = trajectory_of(nlp, sol.x)
     check = sol.check
     return PlanResult(
         status,
-        "sqp",
+        method,
         objective_name,
         sol.objective,
         goal,
@@ -202,4 +206,5 @@ def _result(status, model, goal, objective_name, sol: _Solution, stats, reason) 
         violated=check.violated(),
         samples=check.samples,
         stats=stats,
+        **extra,
     )

@@ -1,0 +1,303 @@
+"""The convex phase-plane planner: a certified optimum, then a trajectory the arm can track.
+
+For each release that reaches the goal:
+1. search the start angle θ_0 — a coarse grid, then a bounded 1-D refinement
+   (Brent) — solving the phase-plane program (:mod:`.phase_plane`) on a
+   coarse grid of cells at every trial angle;
+2. solve it once more on the full grid (K cells) at the best θ_0;
+3. turn b(θ) into θ(t) (exact for its piecewise-constant acceleration), fit
+   the paper's B-spline to it (rest at t = 0 and the release state imposed
+   exactly), and polish with the SQP started there;
+4. verify the B-spline on the dense grid like every other plan, and compare
+   its smallest margin with the release-instant bound (:mod:`.certificate`).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+from scipy.optimize import minimize, minimize_scalar
+
+from ..model import GROUPS, ThrowModel, bspline, throw_constraints
+from .certificate import release_bound
+from .nlp import NLPOptions, ThrowNLP
+from .phase_plane import PhasePlaneOptions, PhasePlaneSolution, solve_phase_plane
+from .reasons import unreachable_reason
+from .result import Optimality, PlanResult, PlanStatus, SolverStats, StartRecord, StartSearch, display
+from .sqp import SQPOptions, plan_result, release_reproduces_goal, solve_from
+
+MIN_SWEEP = 0.02  # rad: the shortest motion from θ_0 to θ_t the search considers
+
+
+@dataclass(frozen=True)
+class ConvexOptions:
+    phase_plane: PhasePlaneOptions = field(default_factory=PhasePlaneOptions)
+    # The search runs on a coarse grid: its objective differs from the full
+    # grid's by ~1e-5 near the optimum, far less than it varies with θ_0.
+    search_cells: int = 15  # K during the start-angle search
+    search_grid: int = 7  # coarse θ_0 samples
+    search_xtol: float = 5e-3  # rad: Brent's tolerance on θ_0 (the objective is flat there to ~1e-6)
+    search_maxiter: int = 6
+    polish: SQPOptions = field(default_factory=lambda: SQPOptions(starts=1, refine_rounds=1))
+    # Wind-ups (swing back, then throw) are searched only for goals whose
+    # monotone optimum is not within ``certified_gap`` of the release bound.
+    windup: bool = True
+    certified_gap: float = 1e-3
+    windup_grid: int = 5  # coarse (θ_turn, θ_0) grid is windup_grid²
+    windup_maxfev: int = 20
+    # The trajectory the arm tracks: B-splines of these many segments are tried
+    # in turn until one comes within polish_tol of the phase-plane optimum.
+    spline_segments: tuple[int, ...] = (10, 20)
+    polish_tol: float = 1e-3
+
+    @property
+    def nlp(self) -> NLPOptions:
+        return self.polish.nlp
+
+
+@dataclass(frozen=True)
+class StartAngleSearch:
+    """The best motion found, and the objective at every start (and turn) angle tried."""
+
+    theta0: float
+    theta_turn: float | None  # None: a monotone motion
+    solution: PhasePlaneSolution  # on the full grid (``final``) or the search grid
+    theta: tuple[float, ...]  # monotone starts tried, sorted
+    objective: tuple[float, ...]
+    solves: int
+
+
+def _coarse(options: ConvexOptions) -> PhasePlaneOptions:
+    pp = options.phase_plane
+    return PhasePlaneOptions(cells=options.search_cells, rounds=pp.rounds, round_tol=pp.round_tol,
+                             tie_break=pp.tie_break, max_time_s=pp.max_time_s)
+
+
+def search_start_angle(model: ThrowModel, release_u, options: ConvexOptions = ConvexOptions(), final: bool = True,
+                       cons=None) -> StartAngleSearch:
+    """The start angle of a monotone motion (θ̇ ≥ 0) that maximises the phase-plane objective.
+
+    A coarse grid of θ_0, then Brent's bounded search around the best. With
+    ``final`` the program is solved once more on the full grid at the best
+    angle; without, the coarse solution there is returned.
+    """
+    theta_t = float(release_u[0])
+    lo, hi = model.arm.theta_min + 1e-3, theta_t - MIN_SWEEP
+    cons = cons if cons is not None else throw_constraints(model, float(release_u[2]))
+    coarse = _coarse(options)
+    seen: dict[float, PhasePlaneSolution] = {}
+
+    def value(theta0: float) -> float:
+        if theta0 not in seen:
+            seen[theta0] = solve_phase_plane(model, release_u, theta0, coarse, cons)
+        return seen[theta0].objective
+
+    if hi <= lo:
+        theta0 = lo
+    else:
+        grid = np.linspace(lo, hi, options.search_grid)
+        values = np.array([value(float(t)) for t in grid])
+        i = int(np.argmax(values))
+        theta0 = float(grid[i])
+        if np.isfinite(values[i]):
+            res = minimize_scalar(
+                lambda t: -value(float(t)) if np.isfinite(value(float(t))) else 1e9,
+                bounds=(grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]), method="bounded",
+                options={"xatol": options.search_xtol, "maxiter": options.search_maxiter},
+            )
+            if -res.fun >= values[i]:
+                theta0 = float(res.x)
+    solution = solve_phase_plane(model, release_u, theta0, options.phase_plane, cons) if final else None
+    if solution is None:
+        value(theta0)
+        solution = seen[theta0]
+    order = sorted(seen)
+    return StartAngleSearch(theta0, None, solution, tuple(order), tuple(seen[t].objective for t in order),
+                            len(seen) + int(final))
+
+
+def search_windup(model: ThrowModel, release_u, options: ConvexOptions = ConvexOptions(), final: bool = True,
+                  cons=None) -> StartAngleSearch:
+    """The best wind-up: rest at θ_0, swing back to θ_turn < θ_0, then forward to the release.
+
+    A coarse grid over (θ_turn, θ_0), then Nelder–Mead from the best point.
+    """
+    theta_t = float(release_u[0])
+    arm = model.arm
+    cons = cons if cons is not None else throw_constraints(model, float(release_u[2]))
+    coarse = _coarse(options)
+    seen: dict[tuple[float, float], PhasePlaneSolution] = {}
+    turn_lo, turn_hi = arm.theta_min + 1e-3, theta_t - MIN_SWEEP
+    if turn_hi <= turn_lo:
+        return None
+
+    def value(x) -> float:
+        turn = float(np.clip(x[0], turn_lo, turn_hi))
+        start = float(np.clip(x[1], turn + MIN_SWEEP, arm.theta_max - 1e-3))
+        key = (turn, start)
+        if key not in seen:
+            seen[key] = solve_phase_plane(model, release_u, start, coarse, cons, theta_turn=turn)
+        return seen[key].objective
+
+    n = options.windup_grid
+    turns = np.linspace(turn_lo, turn_hi, n)
+    best, best_x = -np.inf, None
+    for turn in turns:
+        for frac in np.linspace(0.2, 1.0, n):
+            start = turn + MIN_SWEEP + frac * (arm.theta_max - 1e-3 - turn - MIN_SWEEP)
+            v = value((turn, start))
+            if v > best:
+                best, best_x = v, (turn, start)
+    if not np.isfinite(best):
+        return None
+    minimize(lambda x: -value(x) if np.isfinite(value(x)) else 1e9, np.array(best_x), method="Nelder-Mead",
+             options={"maxfev": options.windup_maxfev, "xatol": options.search_xtol, "fatol": 1e-7})
+    key = max(seen, key=lambda k: seen[k].objective)  # every point Nelder–Mead tried is in ``seen``
+    turn, start = key
+    solution = (solve_phase_plane(model, release_u, start, options.phase_plane, cons, theta_turn=turn)
+                if final else seen[key])
+    return StartAngleSearch(start, turn, solution, (), (), len(seen) + int(final))
+
+
+def best_motion(model: ThrowModel, release_u, options: ConvexOptions = ConvexOptions(), final: bool = True):
+    """The monotone optimum, or a wind-up when the monotone motion is not certified optimal.
+
+    Returns (search, certificate). A wind-up is searched only when the
+    monotone optimum's smallest margin is more than ``certified_gap`` below
+    the release-instant bound: then a motion that swings back first may do
+    better (θ̇ < 0 is outside the monotone program).
+    """
+    cons = throw_constraints(model, float(release_u[2]))
+    cert = release_bound(cons, float(release_u[0]), float(release_u[1]))
+    mono = search_start_angle(model, release_u, options, final, cons)
+    if not options.windup or cert.upper_bound - mono.solution.smallest <= options.certified_gap:
+        return mono, cert
+    wind = search_windup(model, release_u, options, final, cons)
+    if wind is not None and wind.solution.objective > mono.solution.objective + 1e-9:
+        wind = StartAngleSearch(wind.theta0, wind.theta_turn, wind.solution, mono.theta, mono.objective,
+                                mono.solves + wind.solves)
+        return wind, cert
+    return StartAngleSearch(mono.theta0, None, mono.solution, mono.theta, mono.objective,
+                            mono.solves + (wind.solves if wind else 0)), cert
+
+
+def phase_plane_trajectory(sol: PhasePlaneSolution, n_segments: int, dt_bounds: tuple[float, float]):
+    """B-spline control points and Δt fitted to the phase-plane motion.
+
+    θ̇(0) = 0, θ(t_n) = θ_t and θ̇(t_n) = θ̇_t are imposed exactly (a KKT solve);
+    θ and Δt·θ̇ are matched in least squares on 40 samples per segment.
+    """
+    T = sol.duration
+    dt = float(np.clip(T / n_segments, *dt_bounds))
+    t = np.linspace(0.0, n_segments * dt, 40 * n_segments + 1)
+    theta, theta_dot = sol.motion(np.minimum(t, T))
+    P, dP, _ = bspline.matrices_at(t / dt, n_segments)
+    A_ls = np.vstack([P, dP])  # dP @ c = Δt θ̇
+    y_ls = np.concatenate([theta, dt * theta_dot])
+    n = n_segments
+    E = np.zeros((3, n + 3))
+    E[0, 2], E[0, 0] = 1.0, -1.0
+    E[1, n : n + 3] = (1 / 6, 4 / 6, 1 / 6)
+    E[2, n + 2], E[2, n] = 0.5, -0.5
+    last = sol.segments[-1]
+    e = np.array([0.0, last.theta[-1], dt * np.sqrt(last.b[-1])])
+    kkt = np.block([[A_ls.T @ A_ls, E.T], [E, np.zeros((3, 3))]])
+    return np.linalg.solve(kkt, np.concatenate([A_ls.T @ y_ls, e]))[: n + 3], dt
+
+
+def plan_convex(model: ThrowModel, goal, options: ConvexOptions = ConvexOptions()) -> PlanResult:
+    """Plan a throw to goal z = (x [m], y [m], φ [rad], ẏ [m/s]) with the phase-plane program."""
+    t_start = time.perf_counter()
+    goal = np.asarray(goal, float)
+    roots = model.releases(goal)
+    usable = [r for r in roots if r.feasible]
+    if not usable:
+        return PlanResult(
+            PlanStatus.INFEASIBLE, "convex", "maxmin", float("nan"), goal, reason=unreachable_reason(roots, model),
+            stats=SolverStats("clarabel", solve_time_s=time.perf_counter() - t_start),
+        )
+    best = None
+    records = []
+    solves = 0
+    for root in usable:
+        search, cert = best_motion(model, root.u, options)
+        solves += search.solves
+        if best is None or search.solution.objective > best[1].solution.objective:
+            best = (root, search, cert)
+    root, search, cert = best
+    cons = throw_constraints(model, float(root.u[2]))
+    start_search = StartSearch(search.theta, search.objective)
+    pp = search.solution
+    if not pp.ok or pp.smallest < 0:
+        reason = _why_infeasible(model, root.u, pp, cert, cons)
+        return PlanResult(
+            PlanStatus.INFEASIBLE if pp.ok else PlanStatus.SOLVER_FAILED, "convex", "maxmin", float("nan"), goal,
+            reason=reason, stats=SolverStats("clarabel", starts=solves, solve_time_s=time.perf_counter() - t_start),
+            certificate=Optimality(cert.upper_bound, float("nan")), start_search=start_search,
+        )
+    t0 = time.perf_counter()
+    sol, feasible = None, False
+    for n_segments in options.spline_segments:
+        # the paper's 10 segments follow a monotone motion; a wind-up needs more
+        candidate, ok = _track(model, goal, root.u, pp, n_segments, options)
+        if sol is None or (ok and (not feasible or candidate.objective > sol.objective)):
+            sol, feasible = candidate, ok
+        if feasible and sol.objective >= pp.objective - options.polish_tol:
+            break
+    records.append(StartRecord(sol.objective, sol.converged, feasible, float(sol.check.samples.theta[0]),
+                               float(sol.check.samples.t[-1]), sol.iterations, time.perf_counter() - t0))
+    smallest = float(np.min(sol.check.margins_normalised))
+    stats = SolverStats("clarabel+slsqp", starts=solves, converged=int(sol.converged), feasible=int(feasible),
+                        iterations=sol.iterations, solve_time_s=time.perf_counter() - t_start, records=tuple(records))
+    status = PlanStatus.OPTIMAL if feasible else PlanStatus.INFEASIBLE
+    reason = None if feasible else (
+        "the B-spline fitted to the phase-plane optimum violates " + min(sol.check.reports, key=lambda r: r.normalised).describe()
+    )
+    return plan_result(
+        status, model, goal, "maxmin", sol, stats, reason, method="convex",
+        certificate=Optimality(cert.upper_bound, max(cert.upper_bound - smallest, 0.0)),
+        start_search=start_search,
+    )
+
+
+def _track(model, goal, release_u, pp: PhasePlaneSolution, n_segments: int, options: ConvexOptions):
+    """A B-spline with ``n_segments`` fitted to the phase-plane motion and polished by SQP; (solution, feasible)."""
+    nlp_options = replace(options.nlp, n_segments=n_segments)
+    nlp = ThrowNLP(model, release_u, nlp_options)
+    ctrl, dt = phase_plane_trajectory(pp, n_segments, (nlp_options.dt_min, nlp_options.dt_max))
+    sol = solve_from(model, release_u, nlp.with_margins(ctrl, dt), replace(options.polish, nlp=nlp_options))
+    fitted = _fit_solution(model, release_u, nlp, ctrl, dt)
+    polished_ok = sol.converged and sol.check.feasible and release_reproduces_goal(model, goal, release_u, sol)
+    if not polished_ok or (fitted.check.feasible and fitted.objective > sol.objective):
+        sol = fitted  # the fit alone is a valid B-spline motion
+    return sol, bool(sol.check.feasible and release_reproduces_goal(model, goal, release_u, sol))
+
+
+def _fit_solution(model, release_u, nlp: ThrowNLP, ctrl, dt):
+    """The fitted B-spline as a solution record (no SQP)."""
+    from .sqp import SQPSolution, trajectory_of
+    from .verify import verify
+
+    x = nlp.with_margins(ctrl, dt)
+    check = verify(model, nlp.radius, trajectory_of(nlp, x))
+    return SQPSolution(x, nlp, check, nlp.objective_value(check.margins_normalised), True, 0)
+
+
+def _why_infeasible(model, release_u, pp: PhasePlaneSolution, cert, cons) -> str:
+    """Name the limit that makes the goal impossible and how far off it is."""
+    if not pp.ok:
+        return f"the phase-plane program could not be solved (Clarabel status {pp.status})"
+    if cert.upper_bound < 0:
+        names = " and ".join(cert.binding)
+        return (
+            f"at the release (θ_t = {release_u[0]:.3f} rad, θ̇_t = {release_u[1]:.2f} rad/s) no acceleration satisfies "
+            f"{names}: the best is short by {-cert.upper_bound:.3f} of scale"
+        )
+    g = int(np.argmin(pp.margins))
+    value, unit = display(GROUPS[g], -pp.margins[g] * cons.scales[g])
+    return (
+        f"no motion from rest (with or without a swing back) keeps {GROUPS[g]} within its limit: from the best start angle "
+        f"{pp.theta0:.3f} rad it still misses by {value:.3g} {unit} ({-pp.margins[g]:.3f} of scale)"
+    )

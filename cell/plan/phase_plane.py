@@ -1,0 +1,342 @@
+"""The phase-plane program: margin maximisation for a rest-to-release motion as a conic program.
+
+With θ as the path coordinate, b(θ) = θ̇² and a(θ) = θ̈ = ½ db/dθ, every row
+of :mod:`cell.model.constraints` is linear in (a, b) at a fixed θ except
+through |θ̇| = √b (viscous friction, the torque–speed curve, the θ̇ limit).
+A motion is one or two monotone *segments*, each on a grid of cells:
+
+- forward: from θ_turn (b = 0) up to the release θ_t (b = θ̇_t²), θ̇ ≥ 0;
+- backward (optional, a wind-up): from rest at θ_0 down to θ_turn (b = 0 at
+  both ends), θ̇ ≤ 0. Without it θ_turn = θ_0 and the motion starts there.
+
+b lives on the nodes and a is constant per cell, a = Δb / (2Δθ), so each
+segment is exact for piecewise-constant acceleration. Every row that can
+bind for the segment's direction is imposed at both ends of every cell, with
+the SQP's normalised margins d̃, its ``maxmin`` objective and tie-break, and
+the grasp at rest at θ_0.
+
+√b is replaced conservatively: where a row's slack grows with √b by a lower
+bound w ≤ √b (the cone w² ≤ b), where it shrinks by the tangent upper bound
+√b ≤ √b̄ + (b − b̄)/(2√b̄). The tangent points b̄ move to the solution and the
+program is re-solved (a convex–concave iteration: every round is feasible
+for the true problem and no worse than the last) until the exact objective
+at the solution equals the conservative one to ``round_tol``. The motion
+time T = Σ 2|Δθ| / (√b_j + √b_{j+1}) is bounded above through w (an SOCP),
+only when the unbounded optimum is too slow for the B-spline.
+
+Each program shape is built once with cvxpy parameters (DPP) and cached;
+a solve only swaps numbers. Solver: Clarabel.
+"""
+
+from __future__ import annotations
+
+import warnings
+from dataclasses import dataclass
+from functools import lru_cache
+
+import cvxpy as cp
+import numpy as np
+
+from ..model import ConstraintSet, ThrowModel, throw_constraints
+from ..model.forms import A, B, COS, ONE, SIN, TH, W
+
+B_FLOOR = 1e-4  # rad²/s²: tangent points below this are lifted (the bound stays valid)
+MARGIN_CAP = 10.0
+
+
+@dataclass(frozen=True)
+class PhasePlaneOptions:
+    cells: int = 100  # K of the forward segment (a wind-up gets the same)
+    rounds: int = 6  # convexification rounds at most
+    round_tol: float = 1e-7  # stop when exact and conservative objectives agree to this
+    tie_break: float = 1e-3  # as NLPOptions.tie_break: the two planners compare number for number
+    max_time_s: float | None = 1.0  # T bound; 1 s = the B-spline's n·Δt_max, so the plan can be tracked
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One monotone piece: nodes ``theta`` (k+1,) rad, ``b`` (k+1,) rad²/s², ``a`` (k,) rad/s², θ̇ = direction·√b."""
+
+    theta: np.ndarray
+    b: np.ndarray
+    a: np.ndarray
+    direction: int
+
+    def durations(self) -> np.ndarray:
+        w = np.sqrt(np.maximum(self.b, 0.0))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.where(w[:-1] + w[1:] > 0, 2 * np.abs(np.diff(self.theta)) / (w[:-1] + w[1:]), np.inf)
+
+
+@dataclass(frozen=True)
+class PhasePlaneSolution:
+    status: str  # cvxpy status
+    objective: float  # s + ε Σ d̃ (−inf when infeasible)
+    smallest: float  # s, the smallest normalised margin (−inf when infeasible)
+    margins: np.ndarray  # (6,) normalised d̃
+    segments: tuple[Segment, ...]  # in time order: [backward,] forward
+    rounds: int
+    solve_time_s: float
+
+    @property
+    def ok(self) -> bool:
+        return self.status in ("optimal", "optimal_inaccurate")
+
+    @property
+    def theta0(self) -> float:
+        return float(self.segments[0].theta[0])
+
+    @property
+    def duration(self) -> float:
+        return float(sum(seg.durations().sum() for seg in self.segments))
+
+    def motion(self, t) -> tuple[np.ndarray, np.ndarray]:
+        """θ(t), θ̇(t) of the piecewise-constant-acceleration motion (t clipped to [0, T])."""
+        t = np.atleast_1d(np.asarray(t, float))
+        theta, theta_dot = np.empty_like(t), np.empty_like(t)
+        start = 0.0
+        for k, seg in enumerate(self.segments):
+            nodes = start + np.concatenate([[0.0], np.cumsum(seg.durations())])
+            last = k == len(self.segments) - 1
+            mask = (t >= start) & ((t < nodes[-1]) | last)
+            tt = np.clip(t[mask], start, nodes[-1])
+            j = np.clip(np.searchsorted(nodes, tt, side="right") - 1, 0, seg.a.size - 1)
+            tau = tt - nodes[j]
+            v0 = seg.direction * np.sqrt(np.maximum(seg.b[j], 0.0))
+            theta[mask] = seg.theta[j] + v0 * tau + 0.5 * seg.a[j] * tau**2
+            theta_dot[mask] = v0 + seg.a[j] * tau
+            start = nodes[-1]
+        return theta, theta_dot
+
+
+# ----------------------------------------------------------------------------- the program
+
+
+@dataclass(frozen=True)
+class _Shape:
+    """What fixes a segment's program structure (the cache key)."""
+
+    cells: int
+    groups: tuple[int, ...]  # group of each moving row
+    lower_w: bool  # some row's slack grows with √b
+
+
+class _SegmentVars:
+    def __init__(self, shape: _Shape, G_m, need_w: bool):
+        K, R = shape.cells, len(shape.groups)
+        self.beta = cp.Variable(K + 1, nonneg=True)  # b / θ̇_t²: numbers near one for Clarabel
+        self.w = cp.Variable(K + 1, nonneg=True) if need_w else None  # w ≤ √β
+        self.p = {
+            "Ca": cp.Parameter(R),  # row coefficient of θ̈, times θ̇_t² / (2Δθ)
+            "Cb": cp.Parameter(R),  # row coefficient of θ̇², times θ̇_t²
+            "SW": cp.Parameter((K + 1, R), nonpos=True),  # tangent slope ⊗ row coefficient of √b
+            "const": cp.Parameter((K + 1, R)),  # the rest, tangent offsets included
+            "beta_end": cp.Parameter(nonneg=True),
+        }
+        if shape.lower_w:
+            self.p["Cwp"] = cp.Parameter(R, nonneg=True)
+        G = np.zeros((R, 6))
+        G[np.arange(R), shape.groups] = 1.0
+        floor = np.ones((K, 1)) @ cp.reshape(G @ G_m, (1, R), order="C")
+        dbeta = cp.reshape(self.beta[1:] - self.beta[:-1], (K, 1), order="C")
+        ones_R = np.ones((1, R))
+        p = self.p
+
+        def ends(lo: slice):
+            nodes = np.arange(K + 1)[lo]
+            b_col = cp.reshape(self.beta[lo], (K, 1), order="C")
+            expr = (
+                dbeta @ cp.reshape(p["Ca"], (1, R), order="C")
+                + b_col @ cp.reshape(p["Cb"], (1, R), order="C")
+                + cp.multiply(p["SW"][nodes, :], b_col @ ones_R)
+                + p["const"][nodes, :]
+            )
+            if shape.lower_w:
+                expr = expr + cp.reshape(self.w[lo], (K, 1), order="C") @ cp.reshape(p["Cwp"], (1, R), order="C")
+            return expr
+
+        self.constraints = [
+            self.beta[0] == 0,
+            self.beta[K] == p["beta_end"],
+            ends(slice(0, K)) >= floor,
+            ends(slice(1, K + 1)) >= floor,
+        ]
+        if self.w is not None:
+            self.constraints.append(cp.square(self.w) <= self.beta)
+
+
+class _Compiled:
+    """A DPP program for given segment shapes; parameters are set per solve."""
+
+    def __init__(self, shapes: tuple[_Shape, ...], fixed_groups: tuple[int, ...], time_bound: bool, tie_break: float):
+        self.m = cp.Variable(6)
+        self.s = cp.Variable()
+        F = np.zeros((len(fixed_groups), 6))
+        F[np.arange(len(fixed_groups)), fixed_groups] = 1.0
+        self.fixed = cp.Parameter(len(fixed_groups))  # slacks no motion changes (rest at θ_0, joint limits)
+        need_w = time_bound
+        self.segments = [_SegmentVars(shape, self.m, need_w or shape.lower_w) for shape in shapes]
+        cons = [self.m >= self.s, self.m <= MARGIN_CAP, self.fixed >= F @ self.m]
+        for seg in self.segments:
+            cons += seg.constraints
+        if time_bound:
+            self.time_scale = [cp.Parameter(nonneg=True) for _ in shapes]  # 2|Δθ| / (θ̇_t T_max)
+            cons.append(
+                sum(scale * cp.sum(cp.inv_pos(seg.w[:-1] + seg.w[1:])) for scale, seg in zip(self.time_scale, self.segments))
+                <= 1.0
+            )
+        self.problem = cp.Problem(cp.Maximize(self.s + tie_break * cp.sum(self.m)), cons)
+        assert self.problem.is_dcp(dpp=True)
+
+
+@lru_cache(maxsize=32)
+def _compiled(shapes, fixed_groups, time_bound, tie_break) -> _Compiled:
+    return _Compiled(shapes, fixed_groups, time_bound, tie_break)
+
+
+def segment_rows(cons: ConstraintSet, direction: int) -> tuple[np.ndarray, np.ndarray]:
+    """(moving, constant) rows for a monotone motion in ``direction``.
+
+    Rows that can bind only for the other sign of θ̇ are left out (implied);
+    rows with no θ̈, θ̇², θ̇ term (the joint limits) have a slack fixed by the
+    grid and enter as numbers.
+    """
+    rows = np.flatnonzero(cons.speed_side * direction >= 0)
+    moving = np.any(cons.coeffs[rows][:, [A, B, W]] != 0, axis=1)
+    return rows[moving], rows[~moving]
+
+
+def _constant_slacks(C: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """(n, R) slack of the motion-independent terms of rows C at angles θ (n,)."""
+    return (
+        np.cos(theta)[:, None] * C[None, :, COS]
+        + np.sin(theta)[:, None] * C[None, :, SIN]
+        + theta[:, None] * C[None, :, TH]
+        + C[None, :, ONE]
+    )
+
+
+class _SegmentData:
+    """The numbers of one segment: its rows in the direction's sign convention, its grid."""
+
+    def __init__(self, cons: ConstraintSet, theta_start: float, theta_end: float, b_end: float, cells: int, direction: int):
+        self.rows, self.fixed_rows = segment_rows(cons, direction)
+        C = cons.coeffs[self.rows].copy()
+        C[:, W] *= direction  # θ̇ = direction · √b
+        self.C = C
+        self.groups = cons.groups[self.rows]
+        self.theta = np.linspace(theta_start, theta_end, cells + 1)
+        self.dtheta = (theta_end - theta_start) / cells
+        self.b_end = b_end
+        self.direction = direction
+        self.shape = _Shape(cells, tuple(int(g) for g in self.groups), bool(np.any(C[:, W] > 0)))
+        self.const = _constant_slacks(C, self.theta)
+        self.c_wn = np.minimum(C[:, W], 0.0)
+        self.fixed_slacks = _constant_slacks(cons.coeffs[self.fixed_rows], self.theta).min(axis=0)
+
+    def set(self, v: _SegmentVars, bK: float, b_bar: np.ndarray) -> None:
+        p = v.p
+        p["Ca"].value = self.C[:, A] * bK / (2.0 * self.dtheta)
+        p["Cb"].value = self.C[:, B] * bK
+        p["beta_end"].value = self.b_end / bK
+        if "Cwp" in p:
+            p["Cwp"].value = np.maximum(self.C[:, W], 0.0) * np.sqrt(bK)
+        # √b ≤ off + slope·b, exact at b̄; the end nodes with b = 0 need none
+        root = np.sqrt(np.maximum(np.asarray(b_bar, float), B_FLOOR))
+        off, slope = 0.5 * root, 0.5 / root
+        off[0] = slope[0] = 0.0
+        if self.b_end == 0.0:
+            off[-1] = slope[-1] = 0.0
+        p["const"].value = self.const + off[:, None] * self.c_wn[None, :]
+        p["SW"].value = (slope * bK)[:, None] * self.c_wn[None, :]
+
+    def exact_row_minima(self, b: np.ndarray) -> np.ndarray:
+        """(R,) smallest exact slack of each row at both ends of every cell."""
+        w = np.sqrt(np.maximum(b, 0.0))
+        a = np.diff(b) / (2 * self.dtheta)
+        C = self.C
+        left = a[:, None] * C[None, :, A] + b[:-1, None] * C[None, :, B] + w[:-1, None] * C[None, :, W] + self.const[:-1]
+        right = a[:, None] * C[None, :, A] + b[1:, None] * C[None, :, B] + w[1:, None] * C[None, :, W] + self.const[1:]
+        return np.minimum(left.min(axis=0), right.min(axis=0))
+
+
+def solve_phase_plane(
+    model: ThrowModel, release_u, theta0: float, options: PhasePlaneOptions = PhasePlaneOptions(),
+    cons: ConstraintSet | None = None, theta_turn: float | None = None,
+) -> PhasePlaneSolution:
+    """Maximise the margins of a motion from rest at θ_0 to the release (θ_t, θ̇_t).
+
+    With ``theta_turn`` < θ_0 the motion first swings back to θ_turn (a wind-up).
+    """
+    theta_t, theta_dot_t, radius, _ = (float(v) for v in release_u)
+    cons = cons if cons is not None else throw_constraints(model, radius)
+    sol = _solve(cons, theta_t, theta_dot_t, theta0, theta_turn, options, time_bound=False)
+    if sol.ok and options.max_time_s is not None and sol.duration > options.max_time_s:
+        # too slow for the B-spline to follow: bound the motion time (an SOCP)
+        sol = _solve(cons, theta_t, theta_dot_t, theta0, theta_turn, options, time_bound=True,
+                     guess=[seg.b for seg in sol.segments])
+    return sol
+
+
+def _solve(cons, theta_t, theta_dot_t, theta0, theta_turn, options, time_bound, guess=None) -> PhasePlaneSolution:
+    K = options.cells
+    bK = theta_dot_t**2
+    data = []
+    if theta_turn is not None and theta_turn < theta0:
+        data.append(_SegmentData(cons, theta0, theta_turn, 0.0, K, -1))
+    start = theta_turn if data else theta0
+    data.append(_SegmentData(cons, start, theta_t, bK, K, +1))
+    grasp = cons.grasp_rows
+    rest = _constant_slacks(cons.coeffs[grasp], np.array([theta0]))[0]
+    fixed_values = np.concatenate([rest] + [d.fixed_slacks for d in data])
+    fixed_groups = tuple(int(g) for g in np.concatenate([cons.groups[grasp]] + [cons.groups[d.fixed_rows] for d in data]))
+    prog = _compiled(tuple(d.shape for d in data), fixed_groups, time_bound, options.tie_break)
+    prog.fixed.value = fixed_values
+    if time_bound:
+        for scale, d in zip(prog.time_scale, data):
+            scale.value = 2.0 * abs(d.dtheta) / (theta_dot_t * options.max_time_s)
+    if guess is None:
+        # tangent points: a constant-acceleration forward motion; a symmetric back swing
+        guess = [bK * np.sin(np.linspace(0, np.pi, K + 1)) ** 2 * 0.25 if d.direction < 0 else bK * np.linspace(0, 1, K + 1) for d in data]
+    b_bar = [np.asarray(g, float) for g in guess]
+    best, total, status = None, 0.0, "not_solved"
+    last = -np.inf
+    for rnd in range(1, options.rounds + 1):
+        for d, v, bb in zip(data, prog.segments, b_bar):
+            d.set(v, bK, bb)
+        try:
+            with warnings.catch_warnings():  # "optimal_inaccurate" is reported in the status
+                warnings.simplefilter("ignore", UserWarning)
+                prog.problem.solve(solver=cp.CLARABEL)
+            status = prog.problem.status
+        except cp.error.SolverError:
+            status = "solver_error"
+        stats = prog.problem.solver_stats
+        total += (stats.solve_time or 0.0) if stats is not None else 0.0
+        if status not in ("optimal", "optimal_inaccurate"):
+            break
+        value = float(prog.problem.value)
+        margins = np.asarray(prog.m.value, float).copy()
+        b_sol = [bK * np.clip(np.asarray(v.beta.value, float), 0.0, None) for v in prog.segments]
+        segments = tuple(Segment(d.theta, b, np.diff(b) / (2 * d.dtheta), d.direction) for d, b in zip(data, b_sol))
+        best = PhasePlaneSolution(status, value, float(prog.s.value), margins, segments, rnd, total)
+        # tangents taken at b̄: when the exact objective at the solution equals the
+        # conservative one, another round cannot change anything
+        exact = _exact_objective(data, b_sol, fixed_values, fixed_groups, options.tie_break)
+        if abs(exact - value) < options.round_tol or value - last < options.round_tol:
+            break
+        last = value
+        b_bar = b_sol
+    if best is None:
+        empty = tuple(Segment(d.theta, np.zeros(K + 1), np.zeros(K), d.direction) for d in data)
+        return PhasePlaneSolution(status, -np.inf, -np.inf, np.full(6, -np.inf), empty, 0, total)
+    return best
+
+
+def _exact_objective(data, b_sol, fixed_values, fixed_groups, tie_break) -> float:
+    """The objective with every margin evaluated exactly (θ̇ = ±√b) at the solution."""
+    m = np.full(6, MARGIN_CAP)
+    np.minimum.at(m, np.asarray(fixed_groups, int), fixed_values)
+    for d, b in zip(data, b_sol):
+        np.minimum.at(m, d.groups, d.exact_row_minima(b))
+    return float(m.min() + tie_break * m.sum())
