@@ -1,9 +1,11 @@
-"""Benchmark the paper's B-spline NLP: our SLSQP against CasADi + IPOPT on identical problems.
+"""Benchmark the planners: the convex phase-plane planner, our SLSQP and CasADi + IPOPT.
 
-Run: ``python tools/bench_plan.py [--goals 20] [--starts 16] [--seed 0] [--quick]``.
+Run: ``python tools/bench_plan.py [--section all|nlp|convex] [--goals 20] [--starts 16] [--seed 0]
+[--repeats 3] [--convex-goals N] [--quick]`` (default: both sections, ~3.5 min on 2 cores;
+``--quick`` ~30 s).
 
-What is measured
-----------------
+What is measured (``--section nlp``: SLSQP vs IPOPT on the paper's NLP)
+-----------------------------------------------------------------------
 * A seeded suite of reachable goals: releases u = (θ_t, θ̇_t, r, t_f) drawn in a
   plausible box, mapped to goals z = flight_map(u), kept when ``plan_sqp``
   (default options, refinement included) returns a feasible plan. The paper's
@@ -29,6 +31,27 @@ What is measured
   knots-only solutions violate a constraint between knots; why starts failed;
   for ``paper``, the symptoms of maximising a convex function; and where the
   time goes (SLSQP's compiled core vs our callbacks vs scipy's wrapper).
+
+What is measured (``--section convex``: issue 3, item 9)
+-------------------------------------------------------
+On the same seeded suite (and, reported apart, a few goals that need a wind-up:
+releases pointing down, θ_t ≈ −1 rad, θ̇_t ≈ 8 rad/s), in one process:
+    convex    ``plan_convex(model, goal, ConvexOptions())`` — start-angle search,
+              the K = 100 solve, B-spline fit and SLSQP polish; one warm-up call
+              per goal (cvxpy compiles a new program shape once per process, timed
+              apart from a cold start), then the median of ``--repeats`` calls;
+    SQP-64    ``plan_sqp(SQPOptions(starts=64, seed))`` (refinement included), one run;
+    warm      ``solve_from`` one SLSQP start from the convex plan's (ctrl, Δt);
+    IPOPT-64  CasADi + IPOPT (exact Hessian) on the knots-only NLP from the same 64
+              starts plan_sqp draws (its rng replayed); best dense-feasible start;
+              time = CasADi build + every solve.
+For each: objective (dense), smallest normalised margin, its gap to the
+release-instant certificate (``release_bound`` for the release the plan uses),
+dense feasibility; per-goal rows, suite medians, time ratios, the worst
+convex − best SQP-64 objective and the count of goals within 1e-4. Then where
+``plan_convex``'s time goes (probes in ``tools/_bench_probe.py`` wrap cvxpy,
+Clarabel and the planner's steps; ``cell`` is not modified) on the paper's goal
+and on a wind-up goal, and how its time scales with K and the search grid.
 """
 
 from __future__ import annotations
@@ -42,14 +65,23 @@ from pathlib import Path
 for _var in ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS"):  # single-threaded, both solvers alike
     os.environ.setdefault(_var, "1")
 
+from dataclasses import replace
+
 import casadi as ca
+import clarabel
+import cvxpy as cp
 import numpy as np
 import scipy
 
-from cell.model import GROUPS, flight_map
-from cell.plan import NLPOptions, PlanStatus, SQPOptions, ThrowNLP, plan_sqp, verify
+import cell.plan.phase_plane as pp_mod
+from cell.model import GROUPS, flight_map, throw_constraints
+from cell.plan import ConvexOptions, NLPOptions, PhasePlaneOptions, PlanStatus, SQPOptions, ThrowNLP, plan_convex, plan_sqp, verify
+from cell.plan.certificate import release_bound
 from cell.plan.nlp import MARGIN_CAP
-from cell.plan.sqp import solve_once, trajectory_of
+from cell.plan.sqp import release_reproduces_goal, solve_from, solve_once, trajectory_of
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))  # tools/_bench_probe.py, also when imported from elsewhere
+from _bench_probe import probing  # noqa: E402
 
 PAPER_GOAL = np.array([0.0, 0.4, np.radians(150.0), 0.0])
 U_BOX = (np.array([0.0, 4.0, 0.15, 0.12]), np.array([0.9, 11.0, 0.29, 0.5]))  # θ_t, θ̇_t, r, t_f
@@ -342,21 +374,405 @@ def anatomy(model, goal, sqp_opts, motions, acc, solvers):
               + f"; build {np.median(acc['build'][s]) * 1e3:.0f} ms/NLP (median), {sum(acc['build'][s]):.1f} s total")
 
 
+# ----------------------------------------------------------------------------- convex planner vs SQP-64 vs IPOPT-64
+
+CONVEX_STARTS = 64  # the SQP's and IPOPT's random starts in the convex section (issue 3, item 9)
+OBJ_TOL = 1e-4  # done-when: convex objective ≥ best of 64 SQP starts − this
+TARGET_MS = 50.0  # done-when: median plan_convex time for K = 100 on the 2-core machine
+# releases (θ_t, θ̇_t, r, t_f) behind the wind-up goals: released pointing down, the arm must swing back first
+WINDUP_RELEASES = ((-1.0, 8.0, 0.25, 0.30), (-0.9, 7.5, 0.20, 0.25), (-1.1, 8.5, 0.27, 0.35))
+
+
+def release_u(release) -> np.ndarray:
+    return np.array([release.theta, release.theta_dot, release.radius, release.flight_time])
+
+
+def bound_of(model, u) -> float:
+    """The release-instant certificate: no motion ending at release u has a larger smallest margin."""
+    return float(release_bound(throw_constraints(model, float(u[2])), float(u[0]), float(u[1])).upper_bound)
+
+
+def plan_entry(model, res, seconds, **extra):
+    """objective, smallest normalised margin, certificate and gap of a PlanResult."""
+    if res.release is None or res.margins_normalised is None:
+        return {"t": seconds, "obj": np.nan, "min": np.nan, "ub": np.nan, "gap": np.nan, "feas": False, **extra}
+    u = release_u(res.release)
+    smallest = float(min(res.margins_normalised.values()))
+    ub = bound_of(model, u)
+    return {"t": seconds, "obj": float(res.objective), "min": smallest, "ub": ub, "gap": ub - smallest,
+            "feas": bool(res.feasible), "u": u, **extra}
+
+
+def timed_convex(model, z, opts, repeats):
+    """plan_convex: one warm-up call (compiles any new cvxpy program shape), then the median of ``repeats`` calls."""
+    t0 = time.perf_counter()
+    res = plan_convex(model, z, opts)
+    first = time.perf_counter() - t0
+    times = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        res = plan_convex(model, z, opts)
+        times.append(time.perf_counter() - t0)
+    timed_convex.fastest = min(times, default=first)
+    return res, first, float(np.median(times))
+
+
+def sqp_start_points(model, z, starts, seed):
+    """The starting points plan_sqp(SQPOptions(starts, seed)) draws: [(u, [x0, ...])] per usable root, same rng order."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for root in (r for r in model.releases(z) if r.feasible):
+        base = ThrowNLP(model, root.u, NLPOptions())
+        out.append((root.u, [base.random_start(rng) for _ in range(starts)]))
+    return out
+
+
+def run_convex_goal(model, z, args, acc):
+    """The four planners on one goal: convex, SQP-64, SQP warm-started from the convex plan, IPOPT-64."""
+    row = {"z": z, "roots": sum(r.feasible for r in model.releases(z))}
+    res, first, t = timed_convex(model, z, ConvexOptions(), args.repeats)
+    traj = res.trajectory
+    row["convex"] = plan_entry(model, res, t, first=first, fastest=timed_convex.fastest, solves=res.stats.starts,
+                               seg=traj.n_segments if traj else 0, reported_gap=res.certificate.gap if res.certificate else np.nan,
+                               windup=bool(res.samples is not None and res.samples.theta_dot.min() < -0.1))
+    # (b) the paper's SQP, 64 seeded random starts, refinement included
+    t0 = time.perf_counter()
+    sqp = plan_sqp(model, z, SQPOptions(starts=CONVEX_STARTS, seed=args.seed))
+    row["sqp"] = plan_entry(model, sqp, time.perf_counter() - t0, nfeas=sqp.stats.feasible, nstarts=sqp.stats.starts)
+    # (c) SQP warm-started from the convex plan (one start, refinement included)
+    row["warm"] = {"t": np.nan, "obj": np.nan, "min": np.nan, "ub": np.nan, "gap": np.nan, "feas": False}
+    if traj is not None:
+        u = release_u(res.release)
+        nlp_opts = NLPOptions(n_segments=traj.n_segments)
+        times = []
+        for _ in range(args.repeats):
+            t0 = time.perf_counter()
+            nlp = ThrowNLP(model, u, nlp_opts)
+            sol = solve_from(model, u, nlp.with_margins(traj.ctrl, traj.dt), SQPOptions(nlp=nlp_opts, starts=1))
+            times.append(time.perf_counter() - t0)
+        smallest = float(sol.check.margins_normalised.min())
+        ub = bound_of(model, u)
+        row["warm"] = {"t": float(np.median(times)), "obj": float(sol.objective), "min": smallest, "ub": ub, "gap": ub - smallest,
+                       "feas": bool(sol.converged and sol.check.feasible and release_reproduces_goal(model, z, u, sol)),
+                       "it": sol.iterations}
+    # (d) CasADi + IPOPT (exact Hessian) on the knots-only NLP from the same 64 starts as (b)
+    best, nfeas, t_solve, t_build, n = None, 0, 0.0, 0.0, 0
+    for u, x0s in sqp_start_points(model, z, CONVEX_STARTS, args.seed):
+        nlp = ThrowNLP(model, u, NLPOptions())
+        tw = IpoptTwin(nlp, IPOPT_VARIANTS["ipopt"])
+        t_build += tw.build_s
+        acc["mismatch"] = np.maximum(acc["mismatch"], tw.mismatch(x0s[0]))
+        for x0 in x0s:
+            x, ok, it, st = tw.solve(x0)
+            rec = record(model, nlp, x0, x, ok, it, st["wall"], st["return_status"])
+            t_solve += st["wall"]
+            n += 1
+            nfeas += rec["feas"]
+            if rec["feas"] and (best is None or rec["obj"] > best[0]["obj"]):
+                best = (rec, u)
+    if best is None:
+        row["ipopt"] = {"t": t_solve + t_build, "obj": np.nan, "min": np.nan, "ub": np.nan, "gap": np.nan, "feas": False}
+    else:
+        rec, u = best
+        ub = bound_of(model, u)
+        row["ipopt"] = {"t": t_solve + t_build, "obj": rec["obj"], "min": rec["dense_min"], "ub": ub, "gap": ub - rec["dense_min"],
+                        "feas": True}
+    row["ipopt"].update(nfeas=nfeas, nstarts=n, build=t_build, solve=t_solve)
+    return row
+
+
+METHODS_CX = ("convex", "sqp", "warm", "ipopt")
+LABELS_CX = {"convex": "convex", "sqp": f"SQP-{CONVEX_STARTS}", "warm": "SQP warm", "ipopt": f"IPOPT-{CONVEX_STARTS}"}
+
+
+def _fs(m, e):
+    if m in ("sqp", "ipopt"):
+        return f"{e.get('nfeas', 0):>3d}/{e.get('nstarts', 0):<2d}"
+    return "   yes" if e["feas"] else "    NO"
+
+
+def report_convex(rows, title):
+    n = len(rows)
+    print(f"\n--- {title}: times (ms; convex and warm = median of the repeats after a warm-up call, SQP-{CONVEX_STARTS} and "
+          f"IPOPT-{CONVEX_STARTS} = one run of all starts, IPOPT incl. its CasADi build)")
+    print(f"{'#':3}{'goal (x m, y m, φ, ẏ m/s)':31}{'convex':>8}{'1st':>7}{'solves':>7}{'seg':>4}{'wind':>5}"
+          f"{LABELS_CX['sqp']:>9}{LABELS_CX['warm']:>9}{LABELS_CX['ipopt']:>9}{'build':>7}   {'sqp/cv':>7}{'ipopt/cv':>9}{'warm/cv':>8}")
+    T = []
+    for i, r in enumerate(rows):
+        c = r["convex"]
+        t = [c["t"], c["first"], r["sqp"]["t"], r["warm"]["t"], r["ipopt"]["t"], r["ipopt"]["build"]]
+        ratios = [r["sqp"]["t"] / c["t"], r["ipopt"]["t"] / c["t"], r["warm"]["t"] / c["t"]]
+        T.append(t + ratios + [c["solves"], c["seg"]])
+        print(f"{i:<3}{fmt_goal(r['z']):31}{t[0] * 1e3:8.1f}{t[1] * 1e3:7.0f}{c['solves']:7d}{c['seg']:4d}{'yes' if c['windup'] else '-':>5}"
+              f"{t[2] * 1e3:9.0f}{t[3] * 1e3:9.1f}{t[4] * 1e3:9.0f}{t[5] * 1e3:7.0f}   {ratios[0]:7.1f}{ratios[1]:9.1f}{ratios[2]:8.2f}")
+    T = np.array(T)
+    md = np.median(T, axis=0)
+    print(f"{'med':3}{f'(median over {n} goals)':31}{md[0] * 1e3:8.1f}{md[1] * 1e3:7.0f}{md[9]:7.0f}{md[10]:4.0f}{'':5}"
+          f"{md[2] * 1e3:9.0f}{md[3] * 1e3:9.1f}{md[4] * 1e3:9.0f}{md[5] * 1e3:7.0f}   {md[6]:7.1f}{md[7]:9.1f}{md[8]:8.2f}")
+    print(f"{'min':3}{'(worst goal for the ratios)':31}{'':8}{'':7}{'':7}{'':4}{'':5}{'':9}{'':9}{'':9}{'':7}   "
+          f"{T[:, 6].min():7.1f}{T[:, 7].min():9.1f}{T[:, 8].max():8.2f}")
+
+    print(f"--- {title}: objective (maxmin, dense), smallest normalised margin, gap = certificate bound − smallest, "
+          f"dense feasibility (SQP/IPOPT: feasible starts)")
+    hdr = "".join(f"{LABELS_CX[m]:^33}" for m in METHODS_CX)
+    print(f"{'#':3}{'bound':>8}  {hdr}{'cv−sqp':>9}")
+    print(f"{'':3}{'':8}  " + "".join(f"{'obj':>8}{'min':>8}{'gap':>10}{'fs':>7}" for _ in METHODS_CX) + f"{'':9}")
+    for i, r in enumerate(rows):
+        line = f"{i:<3}{r['convex']['ub']:8.4f}  "
+        for m in METHODS_CX:
+            e = r[m]
+            line += f"{e['obj']:8.4f}{e['min']:8.4f}{e['gap']:10.2e}{_fs(m, e):>7}"
+        print(line + f"{r['convex']['obj'] - r['sqp']['obj']:+9.1e}")
+    med_line = f"{'med':3}{np.nanmedian([r['convex']['ub'] for r in rows]):8.4f}  "
+    for m in METHODS_CX:
+        med_line += (f"{np.nanmedian([r[m]['obj'] for r in rows]):8.4f}{np.nanmedian([r[m]['min'] for r in rows]):8.4f}"
+                     f"{np.nanmedian([r[m]['gap'] for r in rows]):10.2e}{'':7}")
+    print(med_line)
+
+    d_sqp = np.array([r["convex"]["obj"] - r["sqp"]["obj"] for r in rows])
+    d_ip = np.array([r["convex"]["obj"] - r["ipopt"]["obj"] for r in rows])
+    d_warm = np.array([r["warm"]["obj"] - r["convex"]["obj"] for r in rows])
+    ok = np.sum(d_sqp >= -OBJ_TOL)  # NaN (SQP found nothing) counts as a failure of the comparison, shown below
+    no_sqp = int(np.sum(~np.isfinite([r["sqp"]["obj"] for r in rows])))
+    print(f"    convex − best SQP-{CONVEX_STARTS}: worst {np.nanmin(d_sqp):+.2e}, best {np.nanmax(d_sqp):+.2e}; goals with convex ≥ "
+          f"SQP-{CONVEX_STARTS} − {OBJ_TOL:g}: {ok}/{n}" + (f" (SQP-{CONVEX_STARTS} infeasible on {no_sqp})" if no_sqp else ""))
+    print(f"    convex − best IPOPT-{CONVEX_STARTS}: worst {np.nanmin(d_ip):+.2e}; SQP warm − convex: worst {np.nanmin(d_warm):+.2e}, "
+          f"best {np.nanmax(d_warm):+.2e}; convex dense-feasible {sum(r['convex']['feas'] for r in rows)}/{n}, "
+          f"warm {sum(r['warm']['feas'] for r in rows)}/{n}")
+    mine = np.array([max(r["convex"]["gap"], 0.0) - r["convex"]["reported_gap"] for r in rows])
+    print(f"    convex gap: median {np.nanmedian([r['convex']['gap'] for r in rows]):.1e}, max {np.nanmax([r['convex']['gap'] for r in rows]):.1e}; "
+          f"goals certified (gap ≤ 1e-3) {sum(r['convex']['gap'] <= 1e-3 for r in rows)}/{n}; |bench gap − result.certificate.gap| "
+          f"≤ {np.nanmax(np.abs(mine)):.1e}; goals with > 1 usable release root: {sum(r['roots'] > 1 for r in rows)}")
+    speed = np.array([r["sqp"]["t"] / r["convex"]["t"] for r in rows])
+    print(f"    convex median {np.median(T[:, 0]) * 1e3:.1f} ms (target < {TARGET_MS:.0f} ms), max {T[:, 0].max() * 1e3:.1f} ms "
+          f"(fastest repeat of each goal: median {np.median([r['convex']['fastest'] for r in rows]) * 1e3:.1f} ms); "
+          f"SQP-{CONVEX_STARTS} / convex ≥ 10 on {np.sum(speed >= 10)}/{n} goals (median {np.median(speed):.0f}×, "
+          f"worst {speed.min():.1f}×); ratio of the medians {np.median(T[:, 2]) / np.median(T[:, 0]):.0f}×")
+    return T
+
+
+def _pp_row(label, probe, tag):
+    k, s = probe.by_tag(tag)
+    calls = [c for c in probe.pp_calls if c["tag"] == tag]
+    if not calls:
+        return
+    wall_pp = sum(c["wall"] for c in calls)
+    loops = [lp for c in calls for lp in c["loops"]]
+    tb = [n for bound, n in loops if bound]
+    over_stat, over_true = s["wall"] - s["clarabel"], s["wall"] - s["solve"] - s["setup"]
+    print(f"    {label:24}{len(calls):4d} programs, K = {calls[0]['cells']:3d}: {wall_pp * 1e3:6.1f} ms, {k:3d} cvxpy solves = "
+          f"{len(loops) - len(tb)} LP loops × {np.mean([n for bound, n in loops if not bound]):.1f} rounds"
+          + (f" + {len(tb)} time-bound SOCP re-solves × {np.mean(tb):.1f} rounds" if tb else "")
+          + f"; {s['iters'] / k:.0f} Clarabel it/solve")
+    print(f"    {'':24}    = Problem.solve {s['wall'] * 1e3:6.1f} ms (Clarabel solve() {s['solve'] * 1e3:.1f} + setup/update "
+          f"{s['setup'] * 1e3:.1f}; cvxpy overhead {over_true * 1e3:.1f} ms = {over_true / k * 1e3:.2f} ms/solve; by solver_stats.solve_time "
+          f"{s['clarabel'] * 1e3:.1f} ms → overhead {over_stat / k * 1e3:.2f} ms/solve) + phase_plane's Python {(wall_pp - s['wall']) * 1e3:.1f} ms")
+    print(f"    {'':24}    per solve {s['wall'] / k * 1e3:.2f} ms = get_problem_data {s['data'] / k * 1e3:.2f} + Clarabel interface "
+          f"{s['via'] / k * 1e3:.2f} (update {s['setup'] / k * 1e3:.2f}, solve() {s['solve'] / k * 1e3:.2f}, Python "
+          f"{(s['via'] - s['setup'] - s['solve']) / k * 1e3:.2f}) + unpack_results {s['unpack'] / k * 1e3:.2f} + rest "
+          f"{(s['wall'] - s['data'] - s['via'] - s['unpack']) / k * 1e3:.2f}")
+    if tb:
+        for flag, name in ((False, "LP"), (True, "time-bound SOCP")):
+            kk, ss = probe.by_tag(tag, tb=flag)
+            print(f"    {'':24}    {name:>15} solves: {kk:3d} × {ss['wall'] / kk * 1e3:.2f} ms (Clarabel solve() {ss['solve'] / kk * 1e3:.2f} ms, "
+                  f"{ss['iters'] / kk:.0f} it) = {ss['wall'] * 1e3:.1f} ms")
+
+
+def convex_breakdown(model, z, label, repeats):
+    """Where plan_convex's time goes on one goal (probes patched in; cell/ untouched)."""
+    opts = ConvexOptions()
+    plan_convex(model, z, opts)  # warm: the programs are compiled
+    runs = []
+    for _ in range(max(repeats, 1)):
+        with probing(opts.phase_plane) as pr:
+            t0 = time.perf_counter()
+            res = plan_convex(model, z, opts)
+            wall = time.perf_counter() - t0
+        runs.append((wall, pr))
+    wall, pr = sorted(runs, key=lambda r: r[0])[len(runs) // 2]  # the median run
+    k_all, s_all = pr.by_tag()
+    print(f"\n--- where plan_convex's time goes: {label} {fmt_goal(z)}, median of {len(runs)} probed runs: {wall * 1e3:.1f} ms "
+          f"({res.stats.starts} phase-plane programs, {k_all} cvxpy/Clarabel solves, B-spline of {res.trajectory.n_segments} segments)")
+    for tag, name in (("search", "start-angle search"), ("search-windup", "wind-up search"), ("final", f"final (full grid)"),
+                      ("final-windup", "final wind-up (full grid)")):
+        _pp_row(name, pr, tag)
+    t = pr.t
+    pp_total = t["phase_plane"]
+    print(f"    {'B-spline + polish':24}{pr.n['track']:4d} × _track ("
+          + ", ".join(f"{n} segments {sec * 1e3:.1f} ms" for n, sec in pr.tracks) + f"): {t['track'] * 1e3:6.1f} ms = fit {t['track.fit'] * 1e3:.1f} + "
+          f"SLSQP polish (solve_from, starts=1, refine_rounds=1, incl. dense check) {t['track.polish'] * 1e3:.1f} + fitted-spline check "
+          f"{t['track.fit_check'] * 1e3:.1f} + rest {(t['track'] - t['track.fit'] - t['track.polish'] - t['track.fit_check']) * 1e3:.1f}")
+    fixed = t["flight_inverse"] + t["throw_constraints"] + t["certificate"] + t["plan_result"]
+    rest = wall - pp_total - t["track"] - fixed
+    print(f"    {'fixed costs':24}flight inverse {t['flight_inverse'] * 1e3:.1f} ms, certificate LP (HiGHS) {t['certificate'] * 1e3:.1f} ms, "
+          f"throw_constraints ×{pr.n['throw_constraints']} {t['throw_constraints'] * 1e3:.1f} ms, PlanResult {t['plan_result'] * 1e3:.1f} ms; "
+          f"search logic + rest {rest * 1e3:.1f} ms")
+    over = s_all["wall"] - s_all["solve"] - s_all["setup"]
+    print(f"    {'shares of the total':24}Clarabel (solve() + update) {(s_all['solve'] + s_all['setup']) / wall:.0%}, cvxpy overhead "
+          f"{over / wall:.0%} ({over / k_all * 1e3:.2f} ms × {k_all} solves), phase_plane's Python {(pp_total - s_all['wall']) / wall:.0%}, "
+          f"B-spline + polish {t['track'] / wall:.0%}, fixed {fixed / wall:.0%}, rest {rest / wall:.0%}")
+    return wall, pr
+
+
+def cold_compile(model, z):
+    """The first plan_convex in a process: building and canonicalising the DPP programs (lru cache cleared first)."""
+    pp_mod._compiled.cache_clear()
+    opts = ConvexOptions()
+    with probing(opts.phase_plane) as pr:
+        t0 = time.perf_counter()
+        plan_convex(model, z, opts)
+        cold = time.perf_counter() - t0
+    warm = timed_convex(model, z, opts, 3)[2]
+    first_gpd = [r["data"] for r in pr.rounds]
+    n_shapes = pp_mod._compiled.cache_info().currsize
+    print(f"    compile (first call in a process, paper goal): {cold * 1e3:.0f} ms vs {warm * 1e3:.1f} ms warm → {(cold - warm) * 1e3:.0f} ms "
+          f"for {n_shapes} program shapes: building the cvxpy expressions {pr.t['compile(build)'] * 1e3:.0f} ms, first canonicalisation "
+          f"(get_problem_data, DPP) {sum(sorted(first_gpd)[-n_shapes:]) * 1e3:.0f} ms; cached per process (lru_cache, 32 shapes)")
+
+
+def convex_scaling(model, goals, repeats, quick):
+    """plan_convex's time (and result) against K and the search grid."""
+    print("\n--- how plan_convex scales (warm-up call first; paper goal: fastest of 5 calls, least disturbed by other load; search/final/"
+          "polish ms from one probed call; "
+          f"suite: median over {len(goals)} goals, one call each; Δobj = min/max over the suite vs the default; variants interleaved)")
+    print(f"    {'variant':34}{'paper ms':>9}{'programs':>9}{'solves':>7}{'search':>8}{'final':>7}{'polish':>7}{'obj':>9}{'gap':>9}"
+          f"{'suite ms':>9}{'Δobj vs default':>16}")
+    default = ConvexOptions()
+    variants = [("default (K 100, grid 7, search K 15)", default)]
+    for K in ((50, 200) if quick else (25, 50, 200, 400)):
+        variants.append((f"K = {K}", replace(default, phase_plane=PhasePlaneOptions(cells=K))))
+    for g, sc in (((5, 15), (7, 10)) if quick else ((5, 15), (11, 15), (7, 10), (7, 30), (4, 10))):
+        variants.append((f"search grid {g}, search K {sc}", replace(default, search_grid=g, search_cells=sc)))
+    if not quick:
+        variants.append(("search maxiter 3", replace(default, search_maxiter=3)))
+    # interleaved (variant by variant within each round, goal by goal) so that load from other processes hits all alike
+    res = {name: plan_convex(model, PAPER_GOAL, opts) for name, opts in variants}  # warm-up: compiles each variant's shapes
+    best = dict.fromkeys(res, np.inf)
+    for _ in range(max(repeats, 5)):
+        for name, opts in variants:
+            t0 = time.perf_counter()
+            res[name] = plan_convex(model, PAPER_GOAL, opts)
+            best[name] = min(best[name], time.perf_counter() - t0)
+    suite_t, suite_obj = {name: [] for name, _ in variants}, {name: [] for name, _ in variants}
+    for z in goals:  # shapes were compiled by the paper goal's warm-up (a time-bound shape may still compile here)
+        for name, opts in variants:
+            t0 = time.perf_counter()
+            r = plan_convex(model, z, opts)
+            suite_t[name].append(time.perf_counter() - t0)
+            suite_obj[name].append(r.objective)
+    ref = np.array(suite_obj[variants[0][0]])
+    for name, opts in variants:
+        with probing(opts.phase_plane) as pr:
+            plan_convex(model, PAPER_GOAL, opts)
+        search = sum(c["wall"] for c in pr.pp_calls if c["tag"].startswith("search"))
+        final = sum(c["wall"] for c in pr.pp_calls if c["tag"].startswith("final"))
+        r = res[name]
+        dobj = np.array(suite_obj[name]) - ref
+        gap = r.certificate.gap if r.certificate else np.nan
+        print(f"    {name:34}{best[name] * 1e3:9.1f}{r.stats.starts:9d}{len(pr.rounds):7d}{search * 1e3:8.1f}{final * 1e3:7.1f}"
+              f"{pr.t['track'] * 1e3:7.1f}{r.objective:9.5f}{gap:9.1e}{np.median(suite_t[name]) * 1e3:9.1f}"
+              f"{np.min(dobj):+8.0e}/{np.max(dobj):+7.0e}")
+
+
+def windup_whatifs(model, rows):
+    """What the wind-up costs and buys: plan_convex variants on the wind-up goals (one warm-up, then one timed call)."""
+    d = ConvexOptions()
+    variants = (("monotone only (windup=False)", replace(d, windup=False)),
+                ("20-segment spline only", replace(d, spline_segments=(20,))),
+                ("wind-up grid 3 (9 + ≤ 20 programs)", replace(d, windup_grid=3)),
+                ("no time bound (max_time_s=None)", replace(d, phase_plane=replace(d.phase_plane, max_time_s=None))))
+    print(f"    what-ifs on these goals (ms, objective − default convex's, SQP-{CONVEX_STARTS}'s best − it):")
+    for name, opts in variants:
+        cells = []
+        for r in rows:
+            plan_convex(model, r["z"], opts)
+            t0 = time.perf_counter()
+            res = plan_convex(model, r["z"], opts)
+            sec = time.perf_counter() - t0
+            obj = res.objective if res.feasible else np.nan
+            cells.append(f"{sec * 1e3:5.0f} ms {obj - r['convex']['obj']:+.1e} ({r['sqp']['obj'] - obj:+.1e})")
+        print(f"      {name:36}" + " | ".join(cells))
+
+
+def replace_args(args, **changes):
+    return argparse.Namespace(**{**vars(args), **changes})
+
+
+def windup_goals(model):
+    out = []
+    for u in WINDUP_RELEASES:
+        z = flight_map(np.array(u, float), model.d, model.gravity)
+        if any(r.feasible for r in model.releases(z)):
+            out.append((z, u))
+    return out
+
+
+def convex_section(model, suite, args):
+    n_main = min(args.convex_goals, len(suite)) if args.convex_goals else len(suite)
+    goals = [z for z, _ in suite[:n_main]]
+    print("\n" + "=" * 119)
+    print(f"=== convex phase-plane planner vs SQP-{CONVEX_STARTS} vs SQP warm-started from it vs IPOPT-{CONVEX_STARTS} (issue 3, item 9)")
+    d = ConvexOptions()
+    print(f"convex: plan_convex(ConvexOptions()) — K = {d.phase_plane.cells}, search K {d.search_cells}, grid {d.search_grid} + Brent "
+          f"(maxiter {d.search_maxiter}), ≤ {d.phase_plane.rounds} rounds, wind-ups when gap > {d.certified_gap:g}, splines {d.spline_segments}; "
+          f"cvxpy {cp.__version__}, Clarabel {clarabel.__version__}")
+    print(f"SQP-{CONVEX_STARTS}: plan_sqp(SQPOptions(starts={CONVEX_STARTS}, seed={args.seed})), refine_rounds {SQPOptions().refine_rounds}; "
+          f"warm: solve_from(model, u, nlp.with_margins(convex ctrl, dt), SQPOptions(starts=1)); IPOPT-{CONVEX_STARTS}: exact Hessian, "
+          f"knots-only NLP, plan_sqp's {CONVEX_STARTS} starts replayed; bound = release_bound(throw_constraints(model, r), θ_t, θ̇_t)")
+    print(f"suite: the first {n_main} goals of the seeded suite above; {args.repeats} timed repeats; load average at start "
+          f"{os.getloadavg()[0]:.2f} on {os.cpu_count()} cpus")
+    acc = {"mismatch": np.zeros(2)}
+    t0 = time.perf_counter()
+    cold_compile(model, PAPER_GOAL)
+    rows = [run_convex_goal(model, z, args, acc) for z in goals]
+    report_convex(rows, f"main suite ({n_main} goals)")
+    print(f"    compile: first call on each goal minus its median: median {np.median([r['convex']['first'] - r['convex']['t'] for r in rows]) * 1e3:.1f} ms, "
+          f"max {np.max([r['convex']['first'] - r['convex']['t'] for r in rows]) * 1e3:.1f} ms (a new program shape: time bound / wind-up)")
+    main_s = time.perf_counter() - t0
+
+    wind = windup_goals(model)[: (1 if args.quick else len(WINDUP_RELEASES))]
+    t1 = time.perf_counter()
+    if wind:
+        print(f"\n=== goals that need a wind-up (reported apart from the suite): flight_map of releases "
+              + ", ".join(f"({u[0]:+.1f} rad, {u[1]:.1f} rad/s, {u[2] * 1e3:.0f} mm, {u[3]:.2f} s)" for _, u in wind))
+        wargs = replace_args(args, repeats=1) if args.quick else args
+        wrows = [run_convex_goal(model, z, wargs, acc) for z, _ in wind]
+        report_convex(wrows, f"wind-up goals ({len(wind)})")
+        if not args.quick:
+            windup_whatifs(model, wrows)
+    wind_s = time.perf_counter() - t1
+
+    t2 = time.perf_counter()
+    convex_breakdown(model, PAPER_GOAL, "the paper's goal", args.repeats)
+    if wind and not args.quick:
+        convex_breakdown(model, wind[0][0], "wind-up goal 0", 1)
+    convex_scaling(model, goals, args.repeats, args.quick)
+    print(f"\nCasADi twin vs nlp.eq/ineq (and Jacobians) at the first start of every NLP of this section: max |difference| "
+          f"{acc['mismatch'][0]:.1e} ({acc['mismatch'][1]:.1e}); section time: suite {main_s:.0f} s, wind-ups {wind_s:.0f} s, "
+          f"breakdown + scaling {time.perf_counter() - t2:.0f} s; load average now {os.getloadavg()[0]:.2f}")
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--section", choices=("all", "nlp", "convex"), default="all",
+                    help="nlp: SLSQP vs IPOPT on the knots-only NLP; convex: plan_convex vs SQP-64 vs warm SQP vs IPOPT-64")
     ap.add_argument("--goals", type=int, default=20)
-    ap.add_argument("--starts", type=int, default=16)
+    ap.add_argument("--starts", type=int, default=16, help="starts per root in the nlp section (and for choosing the suite)")
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--quick", action="store_true", help="at most 8 goals × 8 starts (~15 s)")
+    ap.add_argument("--repeats", type=int, default=3, help="timed repeats of plan_convex / warm SQP (median), after a warm-up")
+    ap.add_argument("--convex-goals", type=int, default=0, help="goals of the suite in the convex section (0 = all)")
+    ap.add_argument("--quick", action="store_true", help="at most 8 goals × 8 starts; convex section on 3 goals + 1 wind-up, fewer variants (~30 s)")
     args = ap.parse_args(argv)
     if args.quick:
         args.goals, args.starts = min(args.goals, 8), min(args.starts, 8)
+        args.convex_goals = min(args.convex_goals or 3, 3)
     t_start = time.perf_counter()
     model, source = load_model()
     rng = np.random.default_rng(args.seed)
     sqp_opts = SQPOptions(starts=args.starts, seed=args.seed, refine_rounds=0)
     twins_opts, solvers = IPOPT_VARIANTS, SOLVERS
-    print("bench_plan: our SLSQP (scipy, analytic gradients) vs CasADi+IPOPT on the identical knots-only NLP")
+    print("bench_plan: our SLSQP (scipy, analytic gradients) vs CasADi+IPOPT on the identical knots-only NLP"
+          + ("; the convex phase-plane planner against both" if args.section != "nlp" else ""))
     print(f"machine: {os.cpu_count()} cpus, python {sys.version.split()[0]}, numpy {np.__version__}, scipy {scipy.__version__}, casadi {ca.__version__}, "
           f"OPENBLAS/OMP threads {os.environ['OPENBLAS_NUM_THREADS']}/{os.environ['OMP_NUM_THREADS']}")
     print(f"model: {source}")
@@ -369,6 +785,16 @@ def main(argv=None):
     plan_opts = {o: SQPOptions(nlp=NLPOptions(objective=o), starts=args.starts, seed=args.seed) for o in ("maxmin", "paper")}
     suite, tried = goal_suite(model, args.goals, rng, plan_opts["maxmin"])
     print(f"goals: {len(suite)} reachable of {tried} drawn (kept when plan_sqp finds a dense-feasible plan)")
+    if args.section in ("all", "nlp"):
+        nlp_section(model, suite, args, rng, sqp_opts, plan_opts, twins_opts, solvers)
+    if args.section in ("all", "convex"):
+        convex_section(model, suite, args)
+    print(f"\ntotal {time.perf_counter() - t_start:.0f} s")
+
+
+def nlp_section(model, suite, args, rng, sqp_opts, plan_opts, twins_opts, solvers):
+    """Our SLSQP vs CasADi + IPOPT (exact / limited-memory) on the identical knots-only NLP, both objectives."""
+    t_start = time.perf_counter()
     # one list of starting motions per goal and root, shared by both objectives and every solver
     motions = []
     for z, _ in suite:
@@ -391,7 +817,7 @@ def main(argv=None):
     print(f"\nCasADi twin vs nlp.eq/ineq (and their Jacobians) at the first start of every NLP: max |difference| "
           f"{mism[0]:.1e} ({mism[1]:.1e})")
     print(f"'plan ms' = full plan_sqp ({args.starts} starts, refine_rounds {SQPOptions().refine_rounds}); cv/fs = converged / "
-          f"dense-feasible starts; best = best dense-feasible objective; total {time.perf_counter() - t_start:.0f} s")
+          f"dense-feasible starts; best = best dense-feasible objective; nlp section {time.perf_counter() - t_start:.0f} s")
 
 
 if __name__ == "__main__":

@@ -12,7 +12,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import linprog
 
 from ..model import GROUPS, ConstraintSet
 from ..model.forms import A, features
@@ -31,17 +30,18 @@ def release_bound(cons: ConstraintSet, theta_t: float, theta_dot_t: float) -> Ce
     C = cons.coeffs[rows]
     f = features(theta_t, theta_dot_t, 0.0)[0]
     slope, offset = C[:, A], C @ f  # slack_k = slope_k θ̈ + offset_k
-    # variables (θ̈, s): maximise s subject to s ≤ slope_k θ̈ + offset_k
-    res = linprog(
-        c=[0.0, -1.0],
-        A_ub=np.column_stack([-slope, np.ones_like(slope)]),
-        b_ub=offset,
-        bounds=[(None, None), (None, None)],
-        method="highs",
-    )
-    if res.status == 3:  # unbounded: no row limits θ̈ in both directions (cannot happen with torque limits)
-        return Certificate(np.inf, np.nan, ())
-    a_star, bound = float(res.x[0]), float(-res.fun)
+    # min_k of lines is concave and piecewise linear in θ̈: its maximum is at a
+    # crossing of two lines of opposite slope (or anywhere, if all are flat)
+    up, down = slope > 0, slope < 0
+    if not up.any() or not down.any():
+        if np.all(slope == 0):
+            return Certificate(float(offset.min()), 0.0, tuple(cons.names[rows[k]] for k in np.flatnonzero(offset == offset.min())))
+        return Certificate(np.inf, np.nan, ())  # θ̈ unbounded one way (cannot happen with torque limits)
+    i, j = np.nonzero(up[:, None] & down[None, :])
+    candidates = (offset[j] - offset[i]) / (slope[i] - slope[j])
+    values = np.min(slope[None, :] * candidates[:, None] + offset[None, :], axis=1)
+    best = int(np.argmax(values))
+    a_star, bound = float(candidates[best]), float(values[best])
     slack = slope * a_star + offset
     binding = tuple(cons.names[rows[k]] for k in np.flatnonzero(slack <= bound + 1e-9))
     return Certificate(bound, a_star, binding)

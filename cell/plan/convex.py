@@ -37,7 +37,11 @@ class ConvexOptions:
     # The search runs on a coarse grid: its objective differs from the full
     # grid's by ~1e-5 near the optimum, far less than it varies with θ_0.
     search_cells: int = 15  # K during the start-angle search
-    search_grid: int = 7  # coarse θ_0 samples
+    search_grid: int = 5  # coarse θ_0 samples (tools/bench_plan.py: the objective moves < 1e-7 vs 7)
+    # A goal the first search cannot certify is searched again on a finer grid
+    # of start angles: its feasible range of θ_0 can be narrow (e.g. near the
+    # angle where the part would tip at rest).
+    search_grid_fine: int = 15
     search_xtol: float = 5e-3  # rad: Brent's tolerance on θ_0 (the objective is flat there to ~1e-6)
     search_maxiter: int = 6
     polish: SQPOptions = field(default_factory=lambda: SQPOptions(starts=1, refine_rounds=1))
@@ -76,7 +80,7 @@ def _coarse(options: ConvexOptions) -> PhasePlaneOptions:
 
 
 def search_start_angle(model: ThrowModel, release_u, options: ConvexOptions = ConvexOptions(), final: bool = True,
-                       cons=None) -> StartAngleSearch:
+                       cons=None, grid_size: int | None = None) -> StartAngleSearch:
     """The start angle of a monotone motion (θ̇ ≥ 0) that maximises the phase-plane objective.
 
     A coarse grid of θ_0, then Brent's bounded search around the best. With
@@ -97,7 +101,7 @@ def search_start_angle(model: ThrowModel, release_u, options: ConvexOptions = Co
     if hi <= lo:
         theta0 = lo
     else:
-        grid = np.linspace(lo, hi, options.search_grid)
+        grid = np.linspace(lo, hi, grid_size or options.search_grid)
         values = np.array([value(float(t)) for t in grid])
         i = int(np.argmax(values))
         theta0 = float(grid[i])
@@ -172,6 +176,14 @@ def best_motion(model: ThrowModel, release_u, options: ConvexOptions = ConvexOpt
     cons = throw_constraints(model, float(release_u[2]))
     cert = release_bound(cons, float(release_u[0]), float(release_u[1]))
     mono = search_start_angle(model, release_u, options, final, cons)
+    if cert.upper_bound - mono.solution.smallest <= options.certified_gap:
+        return mono, cert
+    fine = search_start_angle(model, release_u, options, final, cons, grid_size=options.search_grid_fine)
+    if fine.solution.objective > mono.solution.objective:
+        fine = replace(fine, solves=fine.solves + mono.solves)
+        mono = fine
+    else:
+        mono = replace(mono, solves=fine.solves + mono.solves)
     if not options.windup or cert.upper_bound - mono.solution.smallest <= options.certified_gap:
         return mono, cert
     wind = search_windup(model, release_u, options, final, cons)
@@ -239,7 +251,8 @@ def plan_convex(model: ThrowModel, goal, options: ConvexOptions = ConvexOptions(
         )
     t0 = time.perf_counter()
     sol, feasible = None, False
-    for n_segments in options.spline_segments:
+    windup = search.theta_turn is not None
+    for n_segments in options.spline_segments[-1:] if windup else options.spline_segments:
         # the paper's 10 segments follow a monotone motion; a wind-up needs more
         candidate, ok = _track(model, goal, root.u, pp, n_segments, options)
         if sol is None or (ok and (not feasible or candidate.objective > sol.objective)):

@@ -30,6 +30,7 @@ a solve only swaps numbers. Solver: Clarabel.
 
 from __future__ import annotations
 
+import time
 import warnings
 from dataclasses import dataclass
 from functools import lru_cache
@@ -76,7 +77,7 @@ class PhasePlaneSolution:
     margins: np.ndarray  # (6,) normalised d̃
     segments: tuple[Segment, ...]  # in time order: [backward,] forward
     rounds: int
-    solve_time_s: float
+    solve_time_s: float  # wall time in cvxpy + Clarabel
 
     @property
     def ok(self) -> bool:
@@ -304,6 +305,7 @@ def _solve(cons, theta_t, theta_dot_t, theta0, theta_turn, options, time_bound, 
     for rnd in range(1, options.rounds + 1):
         for d, v, bb in zip(data, prog.segments, b_bar):
             d.set(v, bK, bb)
+        t0 = time.perf_counter()  # wall time: Clarabel's own solve_time re-counts its first setup
         try:
             with warnings.catch_warnings():  # "optimal_inaccurate" is reported in the status
                 warnings.simplefilter("ignore", UserWarning)
@@ -311,8 +313,7 @@ def _solve(cons, theta_t, theta_dot_t, theta0, theta_turn, options, time_bound, 
             status = prog.problem.status
         except cp.error.SolverError:
             status = "solver_error"
-        stats = prog.problem.solver_stats
-        total += (stats.solve_time or 0.0) if stats is not None else 0.0
+        total += time.perf_counter() - t0
         if status not in ("optimal", "optimal_inaccurate"):
             break
         value = float(prog.problem.value)

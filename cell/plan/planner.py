@@ -12,7 +12,7 @@ from .result import PlanResult
 from .sqp import SQPOptions, plan_sqp
 
 METHODS = ("convex", "sqp")
-DEFAULT_METHOD = "convex"  # tools/bench_plan.py: same optimum as 64 SQP starts, ~30× faster
+DEFAULT_METHOD = "convex"  # tools/bench_plan.py: the optimum of 64 SQP starts, ~50× faster
 
 
 class Planner(Protocol):
