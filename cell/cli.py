@@ -11,10 +11,10 @@ import argparse
 import os
 import sys
 
-from .commands import plan
+from .commands import compile, plan, schema, throw, validate
 from .commands.common import EXIT_BAD_INPUT, EXIT_INTERNAL
 
-COMMANDS = (plan,)
+COMMANDS = (plan, throw, validate, schema, compile)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -7,3 +7,8 @@ resting_poses:
   - name: flat
     down: -z        # part axis that points down onto the arm: one of +x -x +y -y +z -z
     outward: +x     # part axis that points along the arm, away from the pivot (must be perpendicular to down)
+markers:                       # seen by the flight camera (optional; default: the corners of the face toward it)
+  - {name: m1, position_mm: [-25, -15, 10]}   # on the face y = -15 mm, which looks at the camera (world -y) in pose flat
+  - {name: m2, position_mm: [25, -15, 10]}    # spread wide: the orientation's standard error scales with 1/spread
+  - {name: m3, position_mm: [25, -15, -10]}
+  - {name: m4, position_mm: [-25, -15, -10]}

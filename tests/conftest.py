@@ -1,6 +1,8 @@
 import numpy as np
 import pytest
 
+from cell.cli import main
+
 from cell.model import ArmModel, RestingGeometry, ThrowModel, TorqueSpeedCurve
 
 PAPER_GOAL = np.array([0.0, 0.4, np.radians(150.0), 0.0])
@@ -31,3 +33,13 @@ def hand_model(plate_thickness=0.004, viscous=0.05) -> ThrowModel:
 @pytest.fixture
 def model() -> ThrowModel:
     return hand_model()
+
+
+def run_cli(capsys, *argv):
+    """Exit code, stdout and stderr of ``cell *argv``, whether main returns or exits."""
+    try:
+        code = main(list(argv))
+    except SystemExit as exc:
+        code = exc.code
+    out = capsys.readouterr()
+    return code, out.out, out.err

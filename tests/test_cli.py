@@ -8,18 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cell.cli import main
+from conftest import run_cli as run
 from cell.model import flight_map, wrap_angle
-
-
-def run(capsys, *argv):
-    """Exit code, stdout and stderr of ``cell *argv``, whether main returns or exits."""
-    try:
-        code = main(list(argv))
-    except SystemExit as exc:
-        code = exc.code
-    out = capsys.readouterr()
-    return code, out.out, out.err
 
 
 def test_paper_goal_json(capsys):

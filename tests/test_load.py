@@ -22,13 +22,14 @@ from cell.task import (
     throw_model,
 )
 from cell.task import load as load_module
-from cell.task.schema import RestingPose
+from cell.task.schema import LayoutFile, PartFile, RestingPose
 
 MM = 1e-3
 BLOCK_MASS = 0.029
 A_MM, B_MM = 60.0, 30.0  # block edge along the arm, and its height (and depth)
 
-LAYOUT_TEXT = DEFAULT_LAYOUT.read_text()
+# The arm (and plant) of the paper's cell; its pallets and fixtures are the task layer's (tests/test_task_*.py).
+LAYOUT_TEXT = DEFAULT_LAYOUT.read_text().split("\n# ---- the rest of the cell")[0]
 PART_TEXT = DEFAULT_PART.read_text()
 
 
@@ -266,10 +267,10 @@ def test_empty_file_and_not_a_mapping(cwd):
     for text in ("", "# nothing but a comment\n", "\n\n"):
         rel = write(cwd, "parts/empty.yaml", text)
         assert errors_of(load_part, rel) == ["parts/empty.yaml:1:1: the file is empty (expected a mapping with keys: "
-                                             "name, mass_kg, density_kgpm3, mesh, shape, resting_poses)"]
+                                             f"{', '.join(PartFile.model_fields)})"]
     rel = write(cwd, "layouts/list.yaml", "- name: x\n")
     assert errors_of(load_layout, rel) == ["layouts/list.yaml:1:1: the top level must be a mapping of keys "
-                                           "(got a list; expected keys: name, gravity_mps2, arm)"]
+                                           f"(got a list; expected keys: {', '.join(LayoutFile.model_fields)})"]
 
 
 def test_missing_file_and_default_not_found(cwd, monkeypatch):

@@ -3,7 +3,9 @@
 ``schema`` holds the pydantic models of the files (the one source of the
 validator and of the exported JSON Schema); ``load`` reads files, reports
 every problem at once as ``file:line:col: field.path: what is wrong`` and
-converts specs to the nominal model (``arm_model``, ``throw_model``).
+converts specs to the nominal model (``arm_model``, ``throw_model``);
+``job.load_job`` loads a job with its layout and parts; ``compile.compile_job``
+turns it into ordered throw goals (ẏ windows, plans, certified clearances).
 """
 
 from .errors import CellInputError
@@ -21,6 +23,20 @@ from .load import (
     throw_model,
 )
 from .schema import SCHEMAS, LayoutFile, PartFile
+from .schema_job import JobFile
+
+
+def __getattr__(name: str):
+    # the compiler pulls in the planners: loaded on first use, so that reading files stays light
+    if name in ("compile_job", "CompiledJob", "ThrowGoal", "CompileOptions"):
+        from . import compile as _compile
+
+        return getattr(_compile, name)
+    if name in ("load_job", "JobSpec"):
+        from . import job as _job
+
+        return getattr(_job, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 __all__ = [
     "CellInputError",
@@ -38,4 +54,11 @@ __all__ = [
     "SCHEMAS",
     "LayoutFile",
     "PartFile",
+    "JobFile",
+    "load_job",
+    "JobSpec",
+    "compile_job",
+    "CompiledJob",
+    "ThrowGoal",
+    "CompileOptions",
 ]

@@ -243,8 +243,10 @@ def _mesh_from_file(source: str, ref: MeshRef, marks: Marks) -> tuple[trimesh.Tr
 
 
 def _mesh_from_shape(part: PartFile) -> trimesh.Trimesh:
-    assert part.shape is not None and part.shape.box_mm is not None  # schema: exactly one kind
-    return trimesh.creation.box(extents=np.asarray(part.shape.box_mm) * _MM)
+    from .shapes import shape_mesh
+
+    assert part.shape is not None  # schema: exactly one of mesh / shape
+    return shape_mesh(part.shape)
 
 
 def load_part(path: PathLike | None = None) -> PartSpec:
@@ -299,6 +301,9 @@ def load_layout(path: PathLike | None = None) -> LayoutSpec:
     loaded = load_file(path, LayoutFile)
     spec = LayoutSpec(loaded.data, Path(path), loaded.marks)
     arm_model(spec)  # the model's own invariants, reported now rather than at planning time
+    from .layout_checks import check_layout
+
+    check_layout(spec)  # names, the arm's swept region, reach (needs geometry)
     return spec
 
 
@@ -352,3 +357,87 @@ def arm_model(layout: LayoutSpec) -> ArmModel:
 def throw_model(layout: LayoutSpec, part: PartSpec, pose: str | None = None) -> ThrowModel:
     """The nominal throwing model of ``part`` resting in ``pose`` (None: its first pose) on the layout's arm."""
     return ThrowModel(part=part.geometry(pose), arm=arm_model(layout), gravity=layout.data.gravity_mps2)
+
+
+# --------------------------------------------------------------------------- the plant (simulation only)
+
+
+def plant_spec(layout: LayoutSpec):
+    """The layout's plant in SI: the arm as built, gravity, the ``plant:`` section's mismatch and camera.
+
+    Returns a :class:`cell.sim.spec.PlantSpec`. The nominal model never reads it.
+    """
+    from cell.sim import spec as sim
+
+    a, pl = layout.data.arm, layout.data.plant
+    L, W, t = a.plate.length_mm * _MM, a.plate.width_mm * _MM, a.plate.thickness_mm * _MM
+    c, cam = pl.contact, pl.camera
+    arm = sim.ArmBody(
+        plate_length=L,
+        plate_width=W,
+        plate_thickness=t,
+        plate_mass=a.plate.density_kgpm3 * L * W * t,
+        pivot_offset=a.pivot_offset_mm * _MM,
+        extra_inertia=a.extra_inertia_kgm2,
+        theta_min=float(np.deg2rad(a.theta_min_deg)),
+        theta_max=float(np.deg2rad(a.theta_max_deg)),
+        theta_dot_max=float(np.deg2rad(a.theta_dot_max_deg_s)),
+        torque_curve=arm_model(layout).torque_curve,
+        thrower_plate_thickness=a.thrower_plate.thickness_mm * _MM,
+        stopper_height=a.stoppers.height_mm * _MM,
+    )
+    return sim.PlantSpec(
+        arm=arm,
+        gravity=layout.data.gravity_mps2,
+        sim=sim.SimSettings(time_step=pl.time_step_ms * 1e-3, solver_iterations=pl.solver_iterations, settle_time=pl.settle_ms * 1e-3),
+        tracking=sim.Tracking(kp=pl.tracking.kp_Nm_per_rad, kd=pl.tracking.kd_Nms_per_rad),
+        friction=sim.JointFriction(
+            viscous=pl.joint_friction.viscous_Nms,
+            coulomb=pl.joint_friction.coulomb_Nm,
+            smoothing_speed=float(np.deg2rad(pl.joint_friction.smoothing_deg_s)),
+        ),
+        part_error=sim.PartError(mass_factor=pl.part_error.mass_factor, inertia_factor=pl.part_error.inertia_factor),
+        contact=sim.Contact(
+            plate_friction=c.friction,
+            stopper_friction=c.stopper_friction,
+            restitution=c.restitution,
+            stiffness=None if c.stiffness_N_per_mm is None else c.stiffness_N_per_mm / _MM,
+            damping=c.damping_Ns_per_m,
+        ),
+        stoppers=sim.Stoppers(
+            inner_clearance=pl.stoppers.inner_clearance_mm * _MM,
+            outer_clearance=pl.stoppers.outer_clearance_mm * _MM,
+            thickness=pl.stoppers.thickness_mm * _MM,
+        ),
+        release=sim.ReleaseSpec(brake_fraction=pl.release.brake_fraction),
+        camera=sim.CameraSpec(
+            rate_hz=cam.rate_hz,
+            noise=cam.noise_mm * _MM,
+            drop_probability=cam.drop_probability,
+            window_start=cam.window_start_ms * 1e-3,
+            window_end=None if cam.window_end_ms is None else cam.window_end_ms * 1e-3,
+        ),
+    )
+
+
+def part_body(part: PartSpec, pose: str | None = None):
+    """The part as the plant builds it (a :class:`cell.sim.spec.PartBody`), resting in ``pose``."""
+    from cell.sim.spec import PartBody
+
+    rest = part.pose(pose)
+    mesh = part.mesh
+    props = mesh.mass_properties  # unit density
+    markers = part.data.markers
+    return PartBody(
+        name=part.name,
+        pose=rest.name,
+        vertices=np.asarray(mesh.vertices, float).copy(),
+        faces=np.asarray(mesh.faces, int).copy(),
+        mass=part.mass,
+        com=np.asarray(props.center_mass, float).copy(),
+        inertia=np.asarray(props.inertia, float) * (part.mass / float(props.volume)),
+        R_AP=R_AP(rest),
+        resting=part.geometry(rest.name),
+        markers=None if markers is None else np.array([m.position_mm for m in markers], float) * _MM,
+        marker_names=() if markers is None else tuple(m.name for m in markers),
+    )

@@ -1,0 +1,33 @@
+"""`cell validate FILE...`: check part, layout and job files; every problem, one line each."""
+
+from __future__ import annotations
+
+import sys
+
+from .common import EXIT_BAD_INPUT, EXIT_OK
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("validate", help="check part, layout and job files (every problem, file:line:col)")
+    p.add_argument("files", nargs="+", metavar="FILE", help="YAML files: parts/*.yaml, layouts/*.yaml, tasks/*.yaml")
+    p.add_argument("--kind", choices=["part", "layout", "job"],
+                   help="the kind of every file (default: told by its folder, else by its keys)")
+    p.set_defaults(run=run)
+
+
+def run(args) -> int:
+    from ..task.validate import check
+
+    bad = 0
+    for path in args.files:
+        kind, problems = check(path, args.kind)
+        if problems:
+            bad += 1
+            for line in problems:
+                print(line)
+        else:
+            print(f"{path}: ok ({kind})")
+    if bad:
+        print(f"cell validate: {bad} of {len(args.files)} file(s) have problems", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    return EXIT_OK

@@ -1,0 +1,312 @@
+"""Compile a job into an ordered list of throw goals.
+
+For each throw: where the part must end up (its nest, or its mated pose on a
+fixture or an earlier part) gives, with the resting pose it arrives in on the
+arm, the goal (x, y, φ) of its CoM (:func:`cell.task.scene.goal_pose`); the
+ẏ windows are the intersection of the planner's (what the arm can do) and the
+clear ones (what misses every body), and the job's rule picks ẏ in them
+(:mod:`cell.task.ydot`); the planner plans that goal and the flight of its
+release is swept once more, certified. Throws happen in arrival order; every
+part placed becomes an obstacle for the throws after it.
+
+Sorting: every arriving part is scored against every nest its rules allow
+(in the static cell), the parts are assigned to nests optimally
+(:func:`cell.task.assign.assign`), then thrown in order with the parts
+already placed as obstacles; a throw an earlier part blocks has its pair
+struck out and the assignment is solved again.
+Assembling: the steps in order, each onto its fixture or earlier step.
+
+Results, not exceptions: a goal without a clear, feasible throw is a goal
+with ``feasible = False`` and a reason.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from cell.model import ThrowModel
+from cell.plan import PlanResult, plan, ydot_windows
+from cell.plan.convex import ConvexOptions
+from cell.plan.windows import margin_at
+
+from .assign import assign
+from .clearance import ClearanceReport, Motion, sweep
+from .job import Arrival, JobSpec
+from .load import R_AP, PartSpec, throw_model
+from .planar import project
+from .scene import Nest, Placed, goal_pose, held_in, placed_on
+from .shapes import part_pieces
+from .ydot import GoalWindows, Prober, Window, choose, goal_windows
+
+
+@dataclass(frozen=True)
+class CompileOptions:
+    """How finely the compiler looks. Lengths in m, velocities in m/s."""
+
+    ydot_step: float = 0.05  # the clearance grid inside each of the arm's windows
+    edge_tol: float = 1e-3  # window ends bisected to this
+    probe_tol: float = 2e-4  # clearance tolerance while scanning ẏ
+    final_tol: float = 5e-5  # clearance tolerance of the chosen flight (certified either way)
+    inset: float = 0.01  # a rule's optimum on a window's side is taken this far inside
+    retries: int = 4  # steps inward when the planner cannot plan the ẏ picked (doubling each time)
+    # the static pass that scores (part, nest) pairs for the assignment looks more coarsely
+    score_step: float = 0.1
+    score_edge_tol: float = 5e-3
+
+
+@dataclass(frozen=True)
+class ThrowGoal:
+    """One throw of a compiled job.
+
+    ``x``, ``y`` [m] and ``phi`` [rad] are the goal of the part's CoM and of
+    its u–v frame; ``ydot`` [m/s] the vertical velocity chosen (None when no
+    clear, feasible throw exists); ``windows`` the feasible, clear windows of
+    ẏ with what bounds each side; ``clearance`` the certified clearance of the
+    planned flight; ``plan`` the planner's result for the goal.
+    """
+
+    order: int
+    part: str
+    resting_pose: str
+    target: str
+    rule: str
+    x: float
+    y: float
+    phi: float
+    ydot: float | None
+    windows: tuple[Window, ...]
+    arm_windows: tuple[tuple[float, float], ...]
+    clearance: ClearanceReport | None = field(repr=False)
+    plan: PlanResult | None = field(repr=False)
+    why: str = ""
+    reason: str | None = None
+    vx: float = float("nan")  # horizontal velocity of the planned flight [m/s]
+
+    @property
+    def approach(self) -> float | None:
+        """Angle of the velocity at the goal below the horizontal [rad] (π/2: straight down), None without a throw."""
+        if self.ydot is None or not np.isfinite(self.vx):
+            return None
+        return float(np.arctan2(-self.ydot, abs(self.vx)))
+
+    @property
+    def feasible(self) -> bool:
+        return self.reason is None
+
+    @property
+    def window(self) -> Window | None:
+        """The window the chosen ẏ lies in."""
+        if self.ydot is None:
+            return None
+        return next((w for w in self.windows if w.lo - 1e-9 <= self.ydot <= w.hi + 1e-9), None)
+
+    @property
+    def bounded_by(self) -> tuple[str, ...]:
+        """What bounds the chosen window: (below, above); ``arm`` where the arm's own limits do."""
+        w = self.window
+        return () if w is None else (w.lo_bound, w.hi_bound)
+
+
+@dataclass(frozen=True)
+class CompiledJob:
+    job: str
+    goals: tuple[ThrowGoal, ...]
+    compile_time_s: float
+
+    @property
+    def feasible(self) -> bool:
+        return all(g.feasible for g in self.goals)
+
+
+class _Context:
+    """What one compile shares: the job, options, and caches of models and of the planner's windows."""
+
+    def __init__(self, job: JobSpec, options: CompileOptions):
+        self.job, self.options = job, options
+        self.models: dict[tuple[str, str], ThrowModel] = {}
+        self.arm: dict[tuple, object] = {}
+
+    @property
+    def cap(self) -> float:
+        """Clearance beyond the margin that ``clear`` still pays for [m]: one margin more, at least 3 mm."""
+        return max(self.job.margin, 3e-3)
+
+    def model(self, part: PartSpec, pose: str) -> ThrowModel:
+        key = (part.name, pose)
+        if key not in self.models:
+            self.models[key] = throw_model(self.job.layout, part, pose)
+        return self.models[key]
+
+    def arm_windows(self, part: PartSpec, pose: str, x: float, y: float, phi: float):
+        key = (part.name, pose, round(x, 12), round(y, 12), round(phi, 12))
+        if key not in self.arm:
+            self.arm[key] = ydot_windows(self.model(part, pose), x, y, phi)
+        return self.arm[key]
+
+
+def flying_pieces(part: PartSpec, pose: str) -> tuple[np.ndarray, ...]:
+    """The part's convex pieces in its u–v frame about its CoM, (k, 2) m each: what the clearance check sweeps."""
+    com = np.asarray(part.mesh.center_mass, float)
+    return project([p - com for p in part_pieces(part)], R_AP(part.pose(pose)))
+
+
+def _rule_name(rule) -> str:
+    return "explicit" if isinstance(rule, float) else rule
+
+
+def _windows(ctx: _Context, part, pose, goal, bodies, coarse: bool) -> tuple[Prober, GoalWindows]:
+    o = ctx.options
+    x, y, phi = goal
+    prober = Prober(ctx.model(part, pose), flying_pieces(part, pose), bodies, x, y, phi,
+                    tol=5e-4 if coarse else o.probe_tol)
+    gw = goal_windows(prober, ctx.arm_windows(part, pose, x, y, phi),
+                      step=o.score_step if coarse else o.ydot_step, edge_tol=o.score_edge_tol if coarse else o.edge_tol)
+    return prober, gw
+
+
+def solve_goal(ctx: _Context, order: int, arrival: Arrival, part: PartSpec, placed: Placed, bodies, rule) -> ThrowGoal:
+    """Windows, the rule's ẏ, the plan and the certified clearance of one throw."""
+    pose, o = arrival.pose, ctx.options
+    goal = goal_pose(placed, R_AP(part.pose(pose)))
+    assert goal is not None  # load_job rejected every pose that would need a turn out of the plane
+    x, y, phi = goal
+    prober, gw = _windows(ctx, part, pose, goal, bodies, coarse=False)
+    base = dict(order=order, part=part.name, resting_pose=pose, target=placed.name, rule=_rule_name(rule),
+                x=x, y=y, phi=phi, windows=gw.windows, arm_windows=tuple(gw.arm.windows))
+    ydot, why = choose(rule, gw, prober, cap=ctx.cap, inset=o.inset)
+    if ydot is None:
+        return ThrowGoal(**base, ydot=None, clearance=None, plan=None, why="", reason=why)
+    window = next(w for w in gw.windows if w.lo - 1e-9 <= ydot <= w.hi + 1e-9)
+    tries = [ydot]
+    if not isinstance(rule, float) and rule != "apex":  # a rule that may move ẏ may move it inward
+        toward = 1.0 if ydot < (window.lo + window.hi) / 2 else -1.0
+        tries += [float(np.clip(ydot + toward * o.inset * 2**k, window.lo, window.hi)) for k in range(o.retries)]
+    model = ctx.model(part, pose)
+    reason = None
+    for v in tries:
+        result = plan(model, [x, y, phi, v])
+        if not result.feasible:
+            reason = f"the planner finds no feasible motion for ẏ = {v:.3f} m/s: {result.reason}"
+            continue
+        rel = result.release
+        u = (rel.theta, rel.theta_dot, rel.radius, rel.flight_time)
+        motion = Motion.flight(u, model.d, model.gravity)
+        report = sweep(flying_pieces(part, pose), motion, bodies, tol=o.final_tol)
+        if report.clear:
+            note = "" if v == ydot else f" (moved to {v:.3f} m/s, where the planner finds a clear throw)"
+            return ThrowGoal(**base, ydot=v, clearance=report, plan=result, why=why + note, vx=motion.v0[0])
+        worst = report.bounding
+        reason = f"the planned flight for ẏ = {v:.3f} m/s hits {worst.name} (by {-worst.slack * 1e3:.2f} mm)"
+    return ThrowGoal(**base, ydot=ydot, clearance=None, plan=None, why=why, reason=reason)
+
+
+def compile_job(job: JobSpec, options: CompileOptions = CompileOptions()) -> CompiledJob:
+    """The throw goals of a loaded job, in throwing order."""
+    t0 = time.perf_counter()
+    ctx = _Context(job, options)
+    goals = _sort(ctx) if job.data.sort is not None else _assemble(ctx)
+    return CompiledJob(job.name, tuple(goals), time.perf_counter() - t0)
+
+
+# --------------------------------------------------------------------------- sorting
+
+
+def _rules_for(job: JobSpec, arrival: Arrival, nest: Nest):
+    """The first sort rule that sends this arrival to this nest's pallet, or None."""
+    for rule in job.data.sort:
+        if rule.part == arrival.part and rule.pose in (None, arrival.pose) and rule.pallet == nest.pallet:
+            goal = goal_pose(held_in(job.parts[arrival.part], nest, nest.name), R_AP(job.parts[arrival.part].pose(arrival.pose)))
+            if goal is not None:
+                return rule
+    return None
+
+
+def _score(ctx: _Context, arrival: Arrival, nest: Nest, rule, cache: dict) -> float:
+    """The planner's margin for the throw the rule picks into ``nest``, in the static cell (−inf if none)."""
+    key = (arrival.part, arrival.pose, nest.name)
+    if key not in cache:
+        job = ctx.job
+        part = job.parts[arrival.part]
+        placed = held_in(part, nest, nest.name)
+        goal = goal_pose(placed, R_AP(part.pose(arrival.pose)))
+        prober, gw = _windows(ctx, part, arrival.pose, goal, job.scene.bodies(job.margin, nest), coarse=True)
+        ydot, _ = choose(rule.rule("clear"), gw, prober, cap=ctx.cap, inset=ctx.options.inset)
+        cache[key] = -np.inf if ydot is None else margin_at(ctx.model(part, arrival.pose), *goal, ydot, ConvexOptions())
+    return cache[key]
+
+
+def _sort(ctx: _Context) -> list[ThrowGoal]:
+    job = ctx.job
+    nests = job.scene.nests
+    feed = job.feed
+    scores = np.full((len(feed), len(nests)), -np.inf)
+    cache: dict = {}
+    for a, arrival in enumerate(feed):
+        for j, nest in enumerate(nests):
+            rule = _rules_for(job, arrival, nest)
+            if rule is not None:
+                scores[a, j] = _score(ctx, arrival, nest, rule, cache)
+    struck = np.zeros_like(scores, bool)
+    while True:
+        plan_ = assign(np.where(struck, -np.inf, scores))
+        goals, placed, blocked = [], [], None
+        for a, arrival in enumerate(feed):
+            j = plan_[a]
+            if j is None:
+                goals.append(_unassigned(ctx, a, arrival, scores[a], nests, placed))
+                continue
+            nest = nests[j]
+            part = job.parts[arrival.part]
+            rule = _rules_for(job, arrival, nest)
+            here = held_in(part, nest, nest.name)
+            goal = solve_goal(ctx, a + 1, arrival, part, here, job.scene.bodies(job.margin, nest, placed), rule.rule("clear"))
+            if not goal.feasible and placed and np.isfinite(np.where(struck, -np.inf, scores)[a]).sum() > 1:
+                blocked = (a, j)  # clear in the empty cell, not now: an earlier part may be in the way; try another nest
+                break
+            goals.append(goal)
+            if goal.feasible:  # a part that cannot be thrown is not placed
+                placed.append(Placed(f"{part.name} in {nest.name}", part, here.X_WF, here.R_FP))
+        if blocked is None:
+            return goals
+        struck[blocked] = True
+
+
+def _unassigned(ctx: _Context, a: int, arrival: Arrival, row: np.ndarray, nests, placed) -> ThrowGoal:
+    """A part the assignment leaves without a nest, and why."""
+    job = ctx.job
+    options = [n.name for n, s in zip(nests, row) if np.isfinite(s)]
+    if not options:  # no nest has a throw at all: say why for the first one its rules allow
+        nest = next((n for n in nests if _rules_for(job, arrival, n) is not None), None)
+        if nest is not None:
+            part = job.parts[arrival.part]
+            rule = _rules_for(job, arrival, nest).rule("clear")
+            return solve_goal(ctx, a + 1, arrival, part, held_in(part, nest, nest.name),
+                              job.scene.bodies(job.margin, nest, placed), rule)
+    why = (f"every nest it could go to ({', '.join(options)}) is given to a part the assignment rates higher"
+           if options else "no sort rule sends it to a nest")
+    return ThrowGoal(order=a + 1, part=arrival.part, resting_pose=arrival.pose, target="", rule="", x=np.nan, y=np.nan,
+                     phi=np.nan, ydot=None, windows=(), arm_windows=(), clearance=None, plan=None, reason=why)
+
+
+# --------------------------------------------------------------------------- assembling
+
+
+def _assemble(ctx: _Context) -> list[ThrowGoal]:
+    job = ctx.job
+    targets: dict[str, Placed] = {f.name: f for f in job.scene.fixtures}
+    placed: list[Placed] = []
+    goals = []
+    for i, step in enumerate(job.data.assemble):
+        arrival = job.feed[i]
+        part = job.parts[step.part]
+        target = targets[step.onto]
+        here = placed_on(part, target.X_WF, step.at, step.name)
+        bodies = job.scene.bodies(job.margin, target, placed)
+        goals.append(solve_goal(ctx, i + 1, arrival, part, here, bodies, step.rule("vertical")))
+        targets[step.name] = here
+        if goals[-1].feasible:
+            placed.append(here)
+    return goals

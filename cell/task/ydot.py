@@ -1,0 +1,241 @@
+"""The ẏ of a goal: the windows where the arm can throw *and* the flight clears the cell, and the pick by rule.
+
+For a goal (x, y, φ) the planner's ẏ-window query
+(:func:`cell.plan.ydot_windows`) says where a feasible arm motion exists.
+Inside those windows the flight of the release the planner would use (the
+one with the best margin, when several reach the goal) is swept against the
+cell (:func:`cell.task.clearance.sweep`) on a grid of ẏ; the clearance
+windows' ends are bisected and each end names the body that blocks beyond
+it. The goal's windows are the intersection, each side bounded either by
+the arm (``"arm"``) or by a body.
+
+Rules: ``apex`` ẏ = 0; an explicit value; ``clear`` the ẏ of the largest
+clearance from everything but the target, counted up to one more margin
+(beyond that, the planner's margin decides: a throw at the very edge of what
+the arm can do buys nothing once the flight is well clear); ``vertical`` the
+steepest descent (largest angle of the velocity below the horizontal) — in
+practice the most negative ẏ the arm reaches.
+
+The grid in ẏ is sampled (``step``), so a blocked stretch of ẏ narrower
+than a step could go unseen inside a window: the ẏ finally chosen is always
+swept again on its own, and its clearance is certified.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize_scalar
+
+from cell.model import ThrowModel
+from cell.plan import YdotWindows, ydot_windows
+from cell.plan.convex import ConvexOptions, best_motion
+
+from .clearance import ClearanceReport, Motion, sweep
+
+ARM = "arm"
+
+
+@dataclass(frozen=True)
+class Probe:
+    """One ẏ tried: the release the planner would use (None: the arm cannot), its flight's clearance.
+
+    ``vx`` is the horizontal velocity [m/s] (constant in flight), NaN without a release.
+    """
+
+    ydot: float
+    u: np.ndarray | None
+    clearance: ClearanceReport | None
+    vx: float = np.nan
+
+    @property
+    def ok(self) -> bool:
+        return self.u is not None and self.clearance is not None and self.clearance.clear
+
+    @property
+    def slack(self) -> float:
+        return -np.inf if self.clearance is None else self.clearance.slack
+
+    @property
+    def obstacle_slack(self) -> float:
+        """Slack from the obstacles only: what the ``clear`` rule maximises (the target needs only no contact)."""
+        return -np.inf if self.clearance is None else self.clearance.obstacle_slack
+
+    @property
+    def descent(self) -> float:
+        """Angle of the velocity at the goal below the horizontal [rad] (π/2: straight down)."""
+        return -np.inf if self.u is None else float(np.arctan2(-self.ydot, abs(self.vx)))
+
+
+@dataclass(frozen=True)
+class Window:
+    """A feasible, clear interval of ẏ [m/s] and what bounds it on each side."""
+
+    lo: float
+    hi: float
+    lo_bound: str
+    hi_bound: str
+
+    def __contains__(self, ydot: float) -> bool:
+        return self.lo <= ydot <= self.hi
+
+
+@dataclass(frozen=True)
+class GoalWindows:
+    """The ẏ windows of one goal: the arm's, the clear ones inside them, and every probe made."""
+
+    arm: YdotWindows
+    windows: tuple[Window, ...]
+    probes: tuple[Probe, ...]
+
+
+class Prober:
+    """Sweeps the flight to (x, y, φ, ẏ) of one part against fixed bodies; remembers what it tried."""
+
+    def __init__(self, model: ThrowModel, pieces, bodies, x: float, y: float, phi: float, tol: float = 2e-4,
+                 options: ConvexOptions = ConvexOptions()):
+        self.model, self.pieces, self.bodies = model, tuple(pieces), tuple(bodies)
+        self.goal = (float(x), float(y), float(phi))
+        self.tol, self.options = tol, options
+        self.seen: dict[float, Probe] = {}
+
+    def release(self, ydot: float) -> np.ndarray | None:
+        """The release the planner would use for ẏ (the best margin if several reach the goal), or None."""
+        roots = [r for r in self.model.releases([*self.goal, ydot]) if r.feasible]
+        if not roots:
+            return None
+        if len(roots) == 1:
+            return roots[0].u
+        scored = [(best_motion(self.model, r.u, self.options, final=False)[0].solution.objective, i)
+                  for i, r in enumerate(roots)]
+        return roots[max(scored)[1]].u
+
+    def __call__(self, ydot: float) -> Probe:
+        ydot = float(ydot)
+        if ydot not in self.seen:
+            u = self.release(ydot)
+            probe = Probe(ydot, None, None)
+            if u is not None:
+                motion = Motion.flight(u, self.model.d, self.model.gravity)
+                probe = Probe(ydot, u, sweep(self.pieces, motion, self.bodies, tol=self.tol), motion.v0[0])
+            self.seen[ydot] = probe
+        return self.seen[ydot]
+
+
+def goal_windows(prober: Prober, arm: YdotWindows | None = None, step: float = 0.05, edge_tol: float = 1e-3) -> GoalWindows:
+    """The intersection of the arm's windows and the clear ones, each side named (see the module docstring)."""
+    model, (x, y, phi) = prober.model, prober.goal
+    arm = arm if arm is not None else ydot_windows(model, x, y, phi)
+    windows: list[Window] = []
+    for lo, hi in arm.windows:
+        n = max(int(np.ceil((hi - lo) / step)), 1)
+        grid = np.linspace(lo, hi, n + 1)
+        probes = [prober(v) for v in grid]
+        ok = [p.ok for p in probes]
+        k = 0
+        while k < len(grid):
+            if not ok[k]:
+                k += 1
+                continue
+            j = k
+            while j + 1 < len(grid) and ok[j + 1]:
+                j += 1
+            if k == 0:
+                w_lo, b_lo = float(lo), ARM
+            else:
+                w_lo, b_lo = _edge(prober, grid[k - 1], grid[k], edge_tol)
+            if j == len(grid) - 1:
+                w_hi, b_hi = float(hi), ARM
+            else:
+                w_hi, b_hi = _edge(prober, grid[j + 1], grid[j], edge_tol)
+            windows.append(Window(w_lo, w_hi, b_lo, b_hi))
+            k = j + 1
+    return GoalWindows(arm, tuple(windows), tuple(sorted(prober.seen.values(), key=lambda p: p.ydot)))
+
+
+def _edge(prober: Prober, v_out: float, v_in: float, tol: float) -> tuple[float, str]:
+    """Bisect between a blocked and a clear ẏ: (the clear end, the body that blocks just beyond it)."""
+    blocked = prober(v_out)
+    while abs(v_in - v_out) > tol:
+        mid = 0.5 * (v_in + v_out)
+        probe = prober(mid)
+        if probe.ok:
+            v_in = mid
+        else:
+            v_out, blocked = mid, probe
+    if blocked.u is None:
+        return float(v_in), ARM  # the arm's margin dips below zero inside its own window
+    return float(v_in), blocked.clearance.bounding.name
+
+
+# --------------------------------------------------------------------------- the rules
+
+
+def choose(rule: str | float, gw: GoalWindows, prober: Prober, cap: float, inset: float = 0.01) -> tuple[float | None, str]:
+    """The ẏ [m/s] a rule picks inside the goal's windows, and why (or None and why not).
+
+    ``cap`` [m]: ``clear`` maximises the clearance beyond the margin up to
+    this; among the ẏ that reach it, the planner's margin decides (a flight
+    that is clear enough gains nothing by a throw at the edge of what the arm can do).
+    ``inset`` [m/s]: a rule whose optimum lies on a window's side (``clear``,
+    ``vertical``) takes it this far inside, where the margin is not zero.
+    """
+    wins = gw.windows
+    if not wins:
+        return None, _no_window(gw)
+    if isinstance(rule, (int, float)) and not isinstance(rule, bool) or rule == "apex":
+        value = 0.0 if rule == "apex" else float(rule)
+        if any(value in w for w in wins):
+            return value, "apex: ẏ = 0" if rule == "apex" else f"explicit ẏ = {value:g} m/s"
+        shown = ", ".join(f"[{w.lo:.3f}, {w.hi:.3f}]" for w in wins)
+        what = "the apex (ẏ = 0)" if rule == "apex" else f"ẏ = {value:g} m/s"
+        return None, f"{what} lies outside the feasible, clear window(s) {shown} m/s"
+    if rule == "clear":
+        # the clearance counts up to `cap`; among flights that clear by that much, the best arm margin
+        grid = gw.arm.grid
+        margin = np.where(np.isfinite(gw.arm.margin), gw.arm.margin, -1.0)
+
+        def value_of(v):
+            probe = prober(v)
+            if not probe.ok:
+                return -np.inf
+            return min(probe.obstacle_slack, cap) + 1e-2 * cap * float(np.interp(v, grid, margin))
+    elif rule == "vertical":
+        def value_of(v):
+            probe = prober(v)
+            return probe.descent if probe.ok else -np.inf
+    else:
+        raise ValueError(f"unknown ẏ rule {rule!r}")
+    best_v, best = None, -np.inf
+    for w in wins:
+        lo, hi = (w.lo + inset, w.hi - inset) if w.hi - w.lo > 2 * inset else ((w.lo + w.hi) / 2,) * 2
+        pts = [p.ydot for p in gw.probes if lo <= p.ydot <= hi] + [lo, hi]
+        for v in pts:
+            val = value_of(v)
+            if val > best:
+                best_v, best = v, val
+        if hi > lo:
+            res = minimize_scalar(lambda v: -value_of(float(v)), bounds=(lo, hi), method="bounded",
+                                  options={"xatol": 1e-3, "maxiter": 25})
+            if -res.fun > best:
+                best_v, best = float(res.x), -float(res.fun)
+    if rule == "clear":
+        slack = prober(best_v).obstacle_slack
+        if slack >= cap:
+            return best_v, f"clear by {slack * 1e3:.1f} mm beyond the margin (at least {cap * 1e3:.1f}), with the best arm margin"
+        return best_v, f"largest clearance: {slack * 1e3:.1f} mm beyond the margin"
+    return best_v, f"steepest approach: {np.degrees(best):.1f}° below the horizontal"
+
+
+def _no_window(gw: GoalWindows) -> str:
+    if not gw.arm.windows:
+        return "the arm reaches (x, y, φ) with no ẏ at all (no feasible motion for any release)"
+    arm = ", ".join(f"[{lo:.3f}, {hi:.3f}]" for lo, hi in gw.arm.windows)
+    blocked: dict[str, float] = {}  # body → the least it blocks by, over every throw tried
+    for p in gw.probes:
+        if p.clearance is not None and not p.clearance.clear:
+            for b in p.clearance.blocking:
+                blocked[b.name] = max(blocked.get(b.name, -np.inf), b.slack)
+    names = ", ".join(f"{name} (by {-s * 1e3:.1f} mm at least)" for name, s in sorted(blocked.items(), key=lambda kv: kv[1]))
+    return f"every throw the arm can make (ẏ in {arm} m/s) is blocked: {names or 'no clear flight'}"

@@ -1,0 +1,169 @@
+"""The PyBullet plant against independent truth: free flight, mass properties, frames, settings."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+import trimesh
+
+from cell.model import frames
+from cell.plan import plan
+from cell.sim.part import box_union, collision_pieces, marker_positions
+from cell.sim.plant import Plant
+from cell.sim.world import World
+from cell.task import load_layout, load_part, throw_model
+from cell.task.load import part_body, plant_spec
+
+from conftest import PAPER_GOAL
+
+
+@pytest.fixture(scope="module")
+def cell():
+    layout, part = load_layout(), load_part()
+    return throw_model(layout, part), plant_spec(layout), part_body(part)
+
+
+@pytest.fixture(scope="module")
+def paper_trial(cell):
+    """The paper's throw on the default plant: the plan and its ground truth."""
+    from cell.learn.sim_thrower import command_from_plan
+
+    model, spec, body = cell
+    result = plan(model, PAPER_GOAL)
+    assert result.feasible
+    with Plant(spec, body) as plant:
+        record = plant.throw(command_from_plan(result, model, result.release.flight_time + 0.005))
+    return result, record
+
+
+def test_frames_round_trip():
+    R_AP = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # any proper rotation
+    for phi in (-2.5, -0.3, 0.0, 0.7, 3.0):
+        R = frames.part_rotation(phi, R_AP)
+        assert frames.part_angle(R, R_AP) == pytest.approx(phi)
+        q = frames.quaternion_from_matrix(R)
+        np.testing.assert_allclose(frames.matrix_from_quaternion(q), R, atol=1e-12)
+        assert frames.out_of_plane_tilt(R, R_AP) == pytest.approx(0.0, abs=1e-7)
+    # CCW in the paper's plane is a right-hand rotation about world −y: x turns toward z
+    np.testing.assert_allclose(frames.rotation_world(np.pi / 2) @ [1.0, 0, 0], [0, 0, 1], atol=1e-15)
+    np.testing.assert_allclose(frames.plane_to_world([0.3, 0.4]), [0.3, 0.0, 0.4])
+    np.testing.assert_allclose(frames.arm_to_plane(np.pi / 2, [1.0, 0.0]), [0.0, 1.0], atol=1e-15)
+
+
+def test_free_flight_is_the_closed_form_ballistic_to_the_integrators_error(paper_trial):
+    """After separation the part is a free body: x and φ linear, y a parabola.
+
+    PyBullet integrates semi-implicitly (velocity first), so y after n steps is
+    the parabola lowered by exactly ½ g Δt t — the integrator's error, and no more.
+    """
+    _, record = paper_trial
+    dt, g = record.time_step, 9.81
+    k0 = record.release_index + int(round(record.separation.time_after_release / dt)) + 2
+    x0, y0, phi0, vx, vy, w = record.state[k0]
+    t = record.t[k0:] - record.t[k0]
+    s = record.state[k0:]
+    np.testing.assert_allclose(s[:, 0], x0 + vx * t, atol=1e-9)
+    np.testing.assert_allclose(s[:, 1], y0 + vy * t - 0.5 * g * t**2 - 0.5 * g * dt * t, atol=1e-9)
+    np.testing.assert_allclose(s[:, 2], phi0 + w * t, atol=1e-9)
+    np.testing.assert_allclose(s[:, 3], vx, atol=1e-12)  # no damping: PyBullet's default 0.04 would slow it
+    np.testing.assert_allclose(s[:, 5], w, atol=1e-9)
+    assert t[-1] > 0.2  # a whole flight was checked
+
+
+def test_the_part_stays_in_the_plane_without_a_planar_joint(paper_trial):
+    _, record = paper_trial
+    assert record.out_of_plane < 2e-5  # m
+    assert record.tilt < 1e-3  # rad
+
+
+def test_the_paper_throw_is_held_and_released_cleanly(paper_trial):
+    result, record = paper_trial
+    assert record.grasp.state == "held"
+    # the plate carries the centripetal load; the part leaves without touching the outer stopper
+    assert np.all(record.force_outer == 0)
+    assert record.separation.time_after_release <= 2 * record.time_step
+    assert abs(record.separation.spin_change) < 0.01
+    # the PD (plus feed-forward) lags the plan by a few mrad at the release: a real, small mismatch
+    i = record.release_index
+    assert 1e-4 < abs(record.theta[i] - result.release.theta) < 0.02
+    assert record.release_time == pytest.approx(record.motion_start + result.trajectory.duration, abs=1e-12)
+
+
+def test_mass_properties_are_set_explicitly(cell):
+    """PyBullet takes a compound's inertia from its bounding box; the plant sets the true one."""
+    _, spec, body = cell
+    spec = dataclasses.replace(spec, part_error=dataclasses.replace(spec.part_error, mass_factor=1.3, inertia_factor=0.7))
+    with World(spec, body) as world:
+        world.build(0.25, 0.0)
+        info = world.client.getDynamicsInfo(world.part_id, -1)
+        assert info[0] == pytest.approx(body.mass * 1.3)
+        np.testing.assert_allclose(info[2], np.diag(body.inertia) * 0.7, rtol=1e-12)
+        arm = world.client.getDynamicsInfo(world.arm_id, 0)
+        L, t, m = spec.arm.plate_length, spec.arm.plate_thickness, spec.arm.plate_mass
+        assert arm[2][1] == pytest.approx(m * (L**2 + t**2) / 12 + spec.arm.extra_inertia)
+        # the placed part sits at (r, d) in the arm frame with its resting pose
+        p_W, q_W = world.client.getBasePositionAndOrientation(world.part_id)
+        assert frames.world_to_plane(np.array(p_W)) == pytest.approx([0.25, spec.arm.thrower_plate_thickness + body.resting.height])
+
+
+def _h_part_mesh() -> trimesh.Trimesh:
+    """An H: a 3 × 3 grid of 10 mm cells without the top and bottom middle ones, 15 mm deep."""
+    grid = np.array([[x, y] for y in (0.0, 10, 20, 30) for x in (0.0, 10, 20, 30)]) * 1e-3
+    faces = []
+    for i, j in [(0, 0), (0, 1), (0, 2), (2, 0), (2, 1), (2, 2), (1, 1)]:
+        a, b, c, d = 4 * j + i, 4 * j + i + 1, 4 * (j + 1) + i + 1, 4 * (j + 1) + i
+        faces += [[a, b, c], [a, c, d]]
+    mesh = trimesh.creation.extrude_triangulation(grid, np.array(faces), 0.015)
+    mesh.remove_unreferenced_vertices()
+    assert mesh.is_volume
+    return mesh
+
+
+def test_concave_parts_are_unions_of_boxes():
+    mesh = _h_part_mesh()
+    boxes = box_union(mesh.vertices, mesh.faces)
+    assert boxes is not None and len(boxes) >= 3
+    assert sum(np.prod(2 * b.half_extents) for b in boxes) == pytest.approx(mesh.volume, rel=1e-12)
+    # every box lies inside the H: its centre is inside, and the boxes do not overlap
+    from cell.sim.part import winding_number
+
+    centres = np.array([b.center for b in boxes])
+    assert np.all(winding_number(centres, mesh.vertices, mesh.faces) > 0.5)
+    block = trimesh.creation.box(extents=[0.06, 0.03, 0.03])
+    [only] = box_union(block.vertices, block.faces)
+    np.testing.assert_allclose(only.half_extents, [0.03, 0.015, 0.015])
+
+
+def test_a_slanted_concave_part_is_refused(cell):
+    _, _, body = cell
+    star = trimesh.creation.box(extents=[0.06, 0.03, 0.03])
+    v = star.vertices.copy()
+    v[np.argmax(v[:, 0] + v[:, 1] + v[:, 2])] *= 0.3  # push one corner in: concave, slanted faces
+    dented = dataclasses.replace(body, vertices=v, faces=star.faces)
+    with pytest.raises(ValueError, match="concave"):
+        collision_pieces(dented)
+    wedge = trimesh.creation.cone(radius=0.02, height=0.03, sections=8)  # convex, slanted: its hull
+    kind, _ = collision_pieces(dataclasses.replace(body, vertices=wedge.vertices, faces=wedge.faces))
+    assert kind == "hull"
+
+
+def test_default_markers_are_the_corners_facing_the_camera(cell):
+    _, _, body = cell
+    corners = marker_positions(dataclasses.replace(body, markers=None))
+    assert corners.shape == (4, 3)
+    w = (body.R_AP @ (corners - body.com).T)[2]
+    np.testing.assert_allclose(w, 0.015)  # the face at w = +15 mm looks at the camera (world −y)
+
+
+def test_the_plant_section_is_converted_to_si(cell):
+    _, spec, _ = cell
+    assert spec.sim.time_step == pytest.approx(5e-4) and spec.sim.settle_time == pytest.approx(0.05)
+    assert spec.contact.stiffness == pytest.approx(5e4)  # 50 N/mm per contact point
+    assert spec.stoppers.inner_clearance == pytest.approx(1e-4) and spec.stoppers.outer_clearance == pytest.approx(2e-3)
+    assert spec.camera.noise == pytest.approx(1e-4) and spec.camera.window_start == pytest.approx(0.01)
+    assert spec.friction.smoothing_speed == pytest.approx(np.radians(1.0))
+    assert spec.arm.stopper_height == pytest.approx(0.002) and spec.arm.inertia == pytest.approx(0.0482794992)
+    # every mismatch is on by default
+    assert spec.friction.coulomb > 0 and spec.part_error.mass_factor != 1 and spec.part_error.inertia_factor != 1
