@@ -11,10 +11,10 @@ import argparse
 import os
 import sys
 
-from .commands import compile, plan, schema, throw, validate
+from .commands import compile, inspect, plan, report, run, schema, throw, validate
 from .commands.common import EXIT_BAD_INPUT, EXIT_INTERNAL
 
-COMMANDS = (plan, throw, validate, schema, compile)
+COMMANDS = (plan, throw, validate, schema, compile, run, inspect, report)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -43,6 +43,9 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("cell: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `cell ... | head`: the reader left; not an error of ours
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 0
     except Exception as err:  # a bug, not bad input: still one line, unless asked for more
         if os.environ.get("CELL_DEBUG"):
             raise

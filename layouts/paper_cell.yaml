@@ -50,6 +50,9 @@ conveyor:
 # Fig. 10's three pallets, each a single pocket the block enters end first (its +x end leading).
 # A pallet frame has its origin at the centre of the mouth line and its y axis out of the mouths; the pose
 # below puts the held block's CoM at the goal in the comment (pocket 48 x 10 mm, 1 mm above the floor).
+# The pocket holds only the block's end (its CoM is 21 mm outside the mouth): a ledge on the mouth's lower
+# side (+x of these pallets, where gravity pulls the block) carries it, 2 mm clear of the block at the goal.
+# Without it the simulated block tips out of every pocket (capture: physics).
 pallets:
   - name: pallet_A              # the block's CoM at (0, 400) mm, φ = 150°: the paper's goal, reached at the apex
     pose: {x_mm: -18.1865, y_mm: 410.5, angle_deg: -120}
@@ -57,18 +60,21 @@ pallets:
       count: 1
       pocket: {width_mm: 48, depth_mm: 10}
       holds: {down: +x, along: +z}   # part axes: +x points into the pocket (along the nest's -y), +z along the row
+      ledge: {side: +x, face_mm: 17, length_mm: 36}   # under the block's side face (15 mm off the centre line)
   - name: pallet_B              # CoM at (-300, 190) mm, φ = 205°: reached descending
     pose: {x_mm: -319.0325, y_mm: 181.125, angle_deg: -65}
     nests:
       count: 1
       pocket: {width_mm: 48, depth_mm: 10}
       holds: {down: +x, along: +z}
+      ledge: {side: +x, face_mm: 17, length_mm: 36}
   - name: pallet_C              # CoM at (-480, 140) mm, φ = 225°: only between pallet_A above and pallet_B below
     pose: {x_mm: -494.8492, y_mm: 125.1508, angle_deg: -45}
     nests:
       count: 1
       pocket: {width_mm: 48, depth_mm: 10}
       holds: {down: +x, along: +z}
+      ledge: {side: +x, face_mm: 17, length_mm: 36}
 
 # Fig. 11's base: a T fixed upside down (stem up) on a pedestal, right of the arm, where throws come down steeply.
 fixtures:
@@ -79,3 +85,18 @@ obstacles:
   - name: pedestal              # under the fixture's bar (bar bottom at y = -14.5 mm)
     size_mm: [80, 200]
     pose: {x_mm: 420, y_mm: -114.5}
+
+# How `cell run` lands a part: physics (the plant's contacts with the landing section below; the ledges catch), or
+# ideal (the paper's assumption: the part is held where it first touches its target).
+capture: physics
+landing:
+  friction: 0.8                 # pockets, ledges and parts lined with rubber (pallet_A's pocket pulls the block out
+                                # at 0.5 g against 0.87 g on its ledge: >= 0.58 holds it; at 1.2 a block can stay propped)
+  restitution: 0.0
+  stiffness_N_per_mm: 35        # per contact point: a soft liner (against rigid contact the parts bounce out)
+  damping_Ns_per_m: 150         # over-damped: the H dropped at 3 m/s onto the T's bar does not rock off it
+  position_tolerance_mm: 5      # a part comes to rest up to ~3 mm from its goal: 1 mm catch, 2 mm to the ledge
+  angle_tolerance_deg: 2        # in the throwing plane
+  tilt_tolerance_deg: 5         # out of it (a T dropped onto the H's legs may turn a few degrees about the vertical)
+  settle_ms: 600                # simulated after the planned flight time
+  rest_speed_mm_s: 5

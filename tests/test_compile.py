@@ -154,7 +154,7 @@ def test_a_goal_without_a_throw_exits_1(tmp_path):
     job.write_text((ROOT / "tasks/paper_throw.yaml").read_text().replace("ydot: apex", "ydot_mps: 2.5"))
     code, out, err = compile_cli(str(job))
     assert code == 1
-    assert "NO THROW: ẏ = 2.5 m/s lies outside the feasible, clear window(s) [-0.151, 0.805] m/s" in out
+    assert "NO THROW: ẏ = 2.5 m/s lies outside the feasible, clear window(s) [-0.151, 0.773] m/s" in out
     assert "throw 1 (block to pallet_A[0]): ẏ = 2.5 m/s lies outside" in err
 
 

@@ -65,7 +65,7 @@ EXPECTED = {
     "unknown_key.yaml": [
         "tests/broken/unknown_key.yaml:14:5: pallets[0].nests.pocket: required key missing",
         "tests/broken/unknown_key.yaml:16:7: pallets[0].nests.pokcet: unknown key (did you mean 'pocket'? allowed: "
-        "count, pitch_mm, pocket, holds, catch_mm)",
+        "count, pitch_mm, pocket, holds, catch_mm, ledge)",
     ],
     "wrong_type.yaml": [
         "tests/broken/wrong_type.yaml:5:1: margin_mm: must be a number (got '3')",

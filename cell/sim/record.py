@@ -89,6 +89,8 @@ class TrialRecord:
     grasp, separation : the summaries.
     out_of_plane : m — largest |world y| of the CoM; tilt : rad — largest out-of-plane tilt.
     wall_time_s : s — how long the simulation took.
+    moment_plate : (n,) N m — moment of the thin plate's normal forces about the part's CoM, along
+        the arm (the centre of pressure is moment / force_plate).
     """
 
     t: np.ndarray
@@ -112,6 +114,7 @@ class TrialRecord:
     out_of_plane: float
     tilt: float
     wall_time_s: float
+    moment_plate: np.ndarray | None = field(default=None, repr=False)  # (n,) N m: Σ F_i u_i of the plate's forces about the CoM
 
     @property
     def time_step(self) -> float:

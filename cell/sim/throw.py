@@ -70,8 +70,12 @@ def _reference(command: ThrowCommand, t) -> tuple[np.ndarray, np.ndarray, np.nda
     return th, np.where(before, 0.0, w), np.where(before, 0.0, a)
 
 
-def run_trial(world: World, command: ThrowCommand) -> TrialRecord:
-    """Simulate one throw in ``world`` and return its ground truth."""
+def run_trial(world: World, command: ThrowCommand, on_step=None) -> TrialRecord:
+    """Simulate one throw in ``world`` and return its ground truth.
+
+    ``on_step(k)``, if given, is called after each step k (e.g. to watch the
+    part's contacts with the rest of a cell, :mod:`cell.sim.landing`).
+    """
     wall0 = time.perf_counter()
     spec = world.spec
     dt = spec.sim.time_step
@@ -161,6 +165,8 @@ def run_trial(world: World, command: ThrowCommand) -> TrialRecord:
         tau[k], tau_f[k] = applied, friction
         set_torque(force=applied - friction)
         step()
+        if on_step is not None:
+            on_step(k)
     read_contacts(n_total - 1)
 
     R_WP = world.part_rotation_from_base(quat)
@@ -200,4 +206,5 @@ def run_trial(world: World, command: ThrowCommand) -> TrialRecord:
         out_of_plane=float(np.max(np.abs(pos[:, 1]))),
         tilt=float(tilt),
         wall_time_s=time.perf_counter() - wall0,
+        moment_plate=moment_plate,
     )

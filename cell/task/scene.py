@@ -56,6 +56,7 @@ class PalletBody:
     rects: tuple[Rect, ...]
     cavities: tuple[Rect, ...]  # each nest's pocket, in the pallet frame
     nests: tuple[Nest, ...]
+    ledges: tuple[Rect | None, ...] = ()  # each nest's ledge (also in rects), in the pallet frame
 
     def body(self, margin: float) -> Body:
         return Body(self.name, tuple(self.X_WP.apply(rectangle(*r)) for r in self.rects), margin)
@@ -70,7 +71,11 @@ class PalletBody:
         x0, x1, y0, y1 = self.cavities[index]
         zone = (x0 - margin, x1 + margin, y0 - margin, y1 + margin)
         liner, rest = [], []
+        own = self.ledges[index] if self.ledges else None
         for r in self.rects:
+            if r == own:  # the nest's ledge catches its part: no contact is all a throw into it needs
+                liner.append(r)
+                continue
             inside = _intersect(r, zone)
             if inside is not None:
                 liner.append(inside)
@@ -201,7 +206,16 @@ def pallet_body(spec) -> PalletBody:
         for k, c in enumerate(centres)
     )
     cavities = tuple((c - w / 2, c + w / 2, -depth, 0.0) for c in centres)
-    return PalletBody(spec.name, X_WP, tuple(rects), cavities, nests)
+    ledges: list[Rect | None] = [None] * n.count
+    if n.ledge is not None:
+        s = 1.0 if n.ledge.side == "+x" else -1.0
+        for k, c in enumerate(centres):
+            end = k == (n.count - 1 if s > 0 else 0)
+            beside = wall if end else pitch - w  # the wall between this pocket and the next on that side
+            face, outer = c + s * n.ledge.face_mm * _MM, c + s * (w / 2 + beside)
+            ledges[k] = (min(face, outer), max(face, outer), -depth, n.ledge.length_mm * _MM)  # from the floor out
+        rects += [r for r in ledges if r is not None]
+    return PalletBody(spec.name, X_WP, tuple(rects), cavities, nests, tuple(ledges))
 
 
 def obstacle_pieces(spec) -> tuple[np.ndarray, ...]:

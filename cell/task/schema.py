@@ -409,7 +409,7 @@ class Plant(_File):
         return self
 
 
-from .schema_cell import Conveyor, Fixture, Obstacle, Pallet  # noqa: E402 (they build on the basics above)
+from .schema_cell import Conveyor, Fixture, Landing, Obstacle, Pallet  # noqa: E402 (they build on the basics above)
 
 
 class LayoutFile(_File):
@@ -426,6 +426,12 @@ class LayoutFile(_File):
     pallets: tuple[Pallet, ...] = Field(default=(), description="Storage pallets with rows of nests.")
     fixtures: tuple[Fixture, ...] = Field(default=(), description="Parts held fixed in the cell (assembly bases).")
     obstacles: tuple[Obstacle, ...] = Field(default=(), description="Anything else the parts must fly clear of.")
+    capture: Literal["ideal", "physics"] = Field(
+        default="physics",
+        description="Landing model of `cell run`: ideal (the paper's assumption: a part is held where it first touches its "
+        "target) or physics (the plant's contacts, with the landing section's friction and restitution).",
+    )
+    landing: Landing = Field(default_factory=Landing, description="Catching: contact properties and when a part counts as placed.")
 
 
 from .schema_job import JobFile  # noqa: E402 (it builds on the basics above)

@@ -12,7 +12,7 @@ reach) need geometry and are checked by :func:`cell.task.scene.check_layout`.
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import Field, Strict, model_validator
 
@@ -64,6 +64,23 @@ class Held(Orientation):
     angle_deg: Number = Field(default=0.0, description="The held part turned this much in the nest, counter-clockwise [deg].")
 
 
+class Ledge(_File):
+    """A support beside each nest's mouth, on the side gravity pulls the held part to.
+
+    A shallow pocket holds only the end of a long part: its centre of mass is
+    outside the mouth, and without a ledge under it the part tips out (it does
+    in the simulated plant). The ledge is a rectangle from the pocket's floor to
+    ``length_mm`` out of the mouth, from ``face_mm`` off the nest's centre line to
+    the outside of the wall beside the pocket (it lines the pocket on that side,
+    so the part lies flat along it); the part at its goal stands just clear of it.
+    It belongs to the nest: a throw into the nest must only not touch it.
+    """
+
+    side: Literal["+x", "-x"] = Field(description="Side of the mouth, along the pallet's x, that carries the ledge.")
+    face_mm: Positive = Field(description="Distance of the ledge's face from the nest's centre line [mm] (the held part's half-width plus a gap).")
+    length_mm: Positive = Field(description="How far the ledge reaches out of the mouth [mm] (beyond the held part's centre of mass).")
+
+
 class Nests(_File):
     """A row of identical nests along the pallet's x axis, centred on the pallet frame's origin."""
 
@@ -76,6 +93,7 @@ class Nests(_File):
         description="At the goal the part, centred across the mouth, is this far above the pocket floor [mm] "
         "(the catch: the goal pose itself must not touch the pallet).",
     )
+    ledge: Ledge | None = Field(default=None, description="A support beside each mouth under the held part (none: the pocket alone).")
 
 
 class Pallet(_File):
@@ -94,6 +112,12 @@ class Pallet(_File):
     def _row(self) -> Pallet:
         n = self.nests
         errors = []
+        if n.ledge is not None and n.ledge.face_mm >= n.pocket.width_mm / 2:
+            errors.append(FieldError(
+                ("nests", "ledge", "face_mm"),
+                f"must be < half the pocket's width ({_num(n.pocket.width_mm / 2)}): the ledge's face lies inside the mouth "
+                f"(got {_num(n.ledge.face_mm)})",
+            ))
         if n.count > 1 and n.pitch_mm is None:
             errors.append(FieldError(("nests", "pitch_mm"), f"required key missing (count is {n.count})"))
         elif n.count > 1 and n.pitch_mm <= n.pocket.width_mm:
@@ -132,3 +156,20 @@ class Obstacle(_File):
     name: Name = Field(description="Name of the obstacle, used in messages.")
     size_mm: tuple[Positive, Positive] = Field(description="Extents along the obstacle frame's x and y [mm].")
     pose: PlanarPose = Field(description="The obstacle frame: origin at the rectangle's centre.")
+
+
+class Landing(_File):
+    """How a thrown part is caught, and when it counts as placed."""
+
+    friction: Number = Field(default=0.8, ge=0, description="Friction of pallets, fixtures and placed parts against a landing part (the pair's value).")
+    restitution: Number = Field(default=0.0, ge=0, le=1, description="Restitution of pallets, fixtures and placed parts (the pair's value; <= 0.2 catches).")
+    stiffness_N_per_mm: Positive | None = Field(
+        default=35.0, description="Contact stiffness of what a part lands on, per contact point [N/mm] (null: PyBullet's rigid "
+        "contact, against which parts bounce out of their nests)."
+    )
+    damping_Ns_per_m: Number = Field(default=150.0, ge=0, description="Contact damping per contact point [N s/m] (over-damped for a 30 g part at 35 N/mm).")
+    position_tolerance_mm: Positive = Field(default=5.0, description="A part at rest within this of its goal (or of its place on its mate) is placed [mm].")
+    angle_tolerance_deg: Positive = Field(default=2.0, description="... turned in the throwing plane by at most this from its goal orientation [deg] ...")
+    tilt_tolerance_deg: Positive = Field(default=5.0, description="... and tilted out of the plane by at most this [deg] (no throw commands it).")
+    settle_ms: Positive = Field(default=600.0, description="How long after the planned flight time the landing is simulated [ms].")
+    rest_speed_mm_s: Positive = Field(default=5.0, description="A part slower than this over the last 50 ms is at rest [mm/s].")

@@ -1,0 +1,71 @@
+"""`cell inspect RUN.mcap`: what a run's log holds — topics, counts, time span — and the outcome per part."""
+
+from __future__ import annotations
+
+import json
+import sys
+
+from .common import EXIT_BAD_INPUT, EXIT_OK
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("inspect", help="summarise a run's MCAP log: topics, counts, time span, outcome per part")
+    p.add_argument("log", metavar="RUN.mcap", help="the log written by `cell run`")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(run=run)
+
+
+def summarise(path) -> dict:
+    """Topics (schema, count, first and last time [s]), the run's metadata and the outcome per part."""
+    from ..log.read import iter_log, read_attachments, read_metadata
+
+    topics: dict[str, dict] = {}
+    outcomes, summary = [], None
+    for m in iter_log(path):
+        t = topics.setdefault(m.topic, {"schema": m.schema, "count": 0, "first_s": m.log_time / 1e9})
+        t["count"] += 1
+        t["last_s"] = m.log_time / 1e9
+        if m.topic == "/outcome":
+            outcomes.append(m.message)
+        elif m.topic == "/summary":
+            summary = m.message
+    meta = read_metadata(path)
+    span = [min((t["first_s"] for t in topics.values()), default=0.0), max((t["last_s"] for t in topics.values()), default=0.0)]
+    return {"log": str(path), "run": meta.get("run", {}), "topics": topics, "time_span_s": span,
+            "messages": sum(t["count"] for t in topics.values()), "attachments": sorted(read_attachments(path)),
+            "parts": outcomes, "success": None if summary is None else summary["success"],
+            "wall_time_s": None if summary is None else summary["wall_time_s"]}
+
+
+def run(args) -> int:
+    from mcap.exceptions import McapError
+
+    try:
+        info = summarise(args.log)
+    except FileNotFoundError:
+        print(f"{args.log}: file not found", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except (McapError, OSError, ValueError) as e:
+        print(f"{args.log}: not a readable MCAP log ({type(e).__name__}: {e})", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    if args.json:
+        print(json.dumps(info, allow_nan=False, ensure_ascii=False))
+        return EXIT_OK
+    run_meta = info["run"]
+    lines = [f"{info['log']}: job {run_meta.get('job', '?')}, seed {run_meta.get('seed', '?')}, capture {run_meta.get('capture', '?')}; "
+             f"{info['messages']} messages over {info['time_span_s'][1] - info['time_span_s'][0]:.3f} s of simulated time",
+             f"{'topic':<18} {'schema':<26} {'count':>7} {'first [s]':>10} {'last [s]':>10}"]
+    for name, t in sorted(info["topics"].items()):
+        lines.append(f"{name:<18} {t['schema']:<26} {t['count']:>7} {t['first_s']:>10.3f} {t['last_s']:>10.3f}")
+    lines.append(f"attachments: {', '.join(info['attachments']) or 'none'}")
+    for p in info["parts"]:
+        err = p.get("final_error")
+        e = f"{err['position_mm']:.2f} mm, {err['phi_deg']:.2f}°" if err else "—"
+        verdict = "placed" if p["success"] else f"FAILED: {p['reason']}"
+        lines.append(f"#{p.get('order', '?')} {p['part']} → {p['target']}: {verdict} ({p['trials']} trials; {e})")
+    if info["success"] is None:
+        lines.append("no summary: the run did not finish (interrupted or failed)")
+    else:
+        lines.append(f"run {'succeeded' if info['success'] else 'FAILED'} in {info['wall_time_s']:.1f} s")
+    print("\n".join(lines))
+    return EXIT_OK

@@ -1,0 +1,51 @@
+"""`cell run [JOB] [-o OUT.mcap] [--seed S] [--json] [--no-images] [--force]`: a whole job on the simulated cell."""
+
+from __future__ import annotations
+
+import json
+import signal
+import sys
+
+from .common import EXIT_FAILED, EXIT_OK
+
+EXIT_INTERRUPTED = 130
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser("run", help="run a job on the simulated cell: learn, throw, land; log everything to MCAP")
+    p.add_argument("job", metavar="JOB", nargs="?", help="the job file (default: the bundled tasks/sort_three.yaml)")
+    p.add_argument("-o", "--output", metavar="OUT.mcap", help="the log (default: <job name>.mcap in this folder)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the camera noise, frame drops and planner starts (default 0)")
+    p.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians) instead of the table")
+    p.add_argument("--no-images", action="store_true", help="leave the camera images out of the log (on by default for short jobs)")
+    p.add_argument("--force", action="store_true", help="overwrite an existing log")
+    p.set_defaults(run=run)
+
+
+def _terminate(signum, frame):  # SIGTERM finishes the log like Ctrl-C does
+    raise KeyboardInterrupt
+
+
+def run(args) -> int:
+    from ..run import RunOptions, format_table, run_job
+    from ..run.progress import Progress
+
+    options = RunOptions(seed=args.seed, images=False if args.no_images else None)
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        with Progress(enabled=sys.stderr.isatty() and not args.json) as progress:
+            result = run_job(args.job, args.output, options, force=args.force, progress=progress,
+                             command_line=["cell", *sys.argv[1:]])
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    if args.json:
+        print(json.dumps(result.to_dict(), allow_nan=False, ensure_ascii=False))
+    else:
+        print(format_table(result))
+    if result.interrupted:
+        print(f"cell run: interrupted; the log {result.log} holds the run so far", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    for p in result.parts:
+        if not p.success:
+            print(f"cell run: #{p.order} {p.part} → {p.target or 'no target'}: {p.reason}", file=sys.stderr)
+    return EXIT_OK if result.success else EXIT_FAILED

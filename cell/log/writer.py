@@ -1,0 +1,151 @@
+"""One MCAP file per run, written with the ``mcap`` package: Foxglove protobuf channels and JSON channels.
+
+Protobuf channels carry a ``foxglove.*`` message class; their schema is the
+class's FileDescriptorSet, registered under its full name (``foxglove.SceneUpdate``).
+JSON channels carry a JSON Schema (encoding ``jsonschema``) named after the
+payload (``cell.ArmState``). Times are nanoseconds on the run's one simulated
+clock; each channel's timestamps must not go backwards (checked here).
+
+Safe against failure: chunks are flushed to disk at most every
+``flush_interval_s`` of wall time, and :meth:`McapLog.close` (called by the
+context manager, so on any error and on Ctrl-C) finishes the file with its
+summary. A file that already exists is refused unless ``force``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from pathlib import Path
+
+from mcap.writer import CompressionType, Writer
+
+from .schemas import JSON_SCHEMAS
+
+
+class LogExistsError(FileExistsError):
+    """The output file exists and overwriting it was not allowed."""
+
+
+def _descriptor_set(message_class) -> bytes:
+    """The FileDescriptorSet of a protobuf message class and everything it imports."""
+    from google.protobuf.descriptor_pb2 import FileDescriptorSet
+
+    out, seen = FileDescriptorSet(), set()
+
+    def add(fd) -> None:
+        for dep in fd.dependencies:
+            if dep.name not in seen:
+                seen.add(dep.name)
+                add(dep)
+        fd.CopyToProto(out.file.add())
+
+    add(message_class.DESCRIPTOR.file)
+    return out.SerializeToString()
+
+
+class McapLog:
+    """The run's log. ``write_proto`` / ``write_json`` by topic; ``close`` (or ``with``) finishes the file.
+
+    Parameters
+    ----------
+    path : the .mcap file to create.
+    force : overwrite an existing file.
+    flush_interval_s : wall seconds between flushes of the open chunk to disk.
+    """
+
+    def __init__(self, path, force: bool = False, flush_interval_s: float = 1.0, chunk_size: int = 1 << 20):
+        self.path = Path(path)
+        if self.path.exists() and not force:
+            raise LogExistsError(f"{self.path}: the log exists (use --force to overwrite it)")
+        if self.path.is_dir():
+            raise LogExistsError(f"{self.path}: is a folder, not a file")
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self._stream = open(self.path, "wb")
+        self._writer = Writer(self._stream, chunk_size=chunk_size, compression=CompressionType.ZSTD)
+        self._writer.start(profile="", library="cell")
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, tuple[int, str]] = {}
+        self._last: dict[str, int] = {}
+        self._sequence: dict[str, int] = {}
+        self._flush_interval = flush_interval_s
+        self._last_flush = time.perf_counter()
+        self.messages = 0
+        self.closed = False
+
+    # ------------------------------------------------------------------ channels
+    def _channel(self, topic: str, schema_name: str, encoding: str, data_fn, message_encoding: str) -> int:
+        known = self._channels.get(topic)
+        if known is not None:
+            if known[1] != schema_name:
+                raise ValueError(f"topic {topic!r} carries {known[1]}, not {schema_name}")
+            return known[0]
+        sid = self._schemas.get(schema_name)
+        if sid is None:
+            sid = self._writer.register_schema(name=schema_name, encoding=encoding, data=data_fn())
+            self._schemas[schema_name] = sid
+        cid = self._writer.register_channel(topic=topic, message_encoding=message_encoding, schema_id=sid)
+        self._channels[topic] = (cid, schema_name)
+        return cid
+
+    def _add(self, topic: str, channel: int, t_ns: int, data: bytes) -> None:
+        t_ns = int(t_ns)
+        if t_ns < 0:
+            raise ValueError(f"{topic}: negative time {t_ns} ns")
+        if t_ns < self._last.get(topic, 0):
+            raise ValueError(f"{topic}: time went backwards ({t_ns} < {self._last[topic]} ns)")
+        self._last[topic] = t_ns
+        seq = self._sequence.get(topic, 0)
+        self._sequence[topic] = seq + 1
+        self._writer.add_message(channel_id=channel, log_time=t_ns, publish_time=t_ns, data=data, sequence=seq)
+        self.messages += 1
+        now = time.perf_counter()
+        if now - self._last_flush > self._flush_interval:
+            self.flush()
+
+    def write_proto(self, topic: str, message, t_ns: int) -> None:
+        """A protobuf message (a ``foxglove.*`` class) on ``topic`` at ``t_ns``."""
+        cls = type(message)
+        channel = self._channel(topic, cls.DESCRIPTOR.full_name, "protobuf", lambda: _descriptor_set(cls), "protobuf")
+        self._add(topic, channel, t_ns, message.SerializeToString())
+
+    def write_json(self, topic: str, schema_name: str, payload: dict, t_ns: int) -> None:
+        """A JSON object on ``topic`` at ``t_ns``; ``schema_name`` is a key of :data:`JSON_SCHEMAS`."""
+        schema = JSON_SCHEMAS[schema_name]
+        channel = self._channel(topic, schema_name, "jsonschema",
+                                lambda: json.dumps(schema, allow_nan=False).encode(), "json")
+        self._add(topic, channel, t_ns, json.dumps(payload, allow_nan=False, ensure_ascii=False).encode())
+
+    # ------------------------------------------------------------------ the rest
+    def attach(self, name: str, data: bytes, media_type: str = "text/plain", t_ns: int = 0) -> None:
+        self._writer.add_attachment(create_time=int(t_ns), log_time=int(t_ns), name=name, media_type=media_type, data=data)
+
+    def metadata(self, name: str, values: dict) -> None:
+        """A metadata record: string keys and string values only."""
+        self._writer.add_metadata(name, {str(k): str(v) for k, v in values.items()})
+
+    def flush(self) -> None:
+        """Write the open chunk to disk (a run that dies after this leaves these messages readable)."""
+        self._writer.flush()
+        try:
+            os.fsync(self._stream.fileno())
+        except OSError:
+            pass
+        self._last_flush = time.perf_counter()
+
+    def close(self) -> None:
+        """Finish the file (summary, indexes, footer); safe to call twice."""
+        if self.closed:
+            return
+        self.closed = True
+        try:
+            self._writer.finish()
+        finally:
+            self._stream.close()
+
+    def __enter__(self) -> McapLog:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,257 @@
+"""What a run writes to its log, on one simulated clock: the cell, every throw, learning, verdicts, events.
+
+Every throw (learning trial or production) is one segment of the run's
+clock: the plant's clock of that throw (0 when the part is put on the arm)
+shifted to where the previous segment ended, plus a short pause. Within a
+segment each channel is written in time order, so no channel's time ever
+goes backwards. Topics:
+
+=====================  ========================  ==========================================
+/scene                 foxglove.SceneUpdate      cell, arm per throw, parts (meshes), flights
+/tf                    foxglove.FrameTransforms  world → arm, world → part/<n>, fixtures, camera
+/events                foxglove.Log              starts, collisions, verdicts, warnings
+/camera/image          foxglove.CompressedImage  the camera's view (JPEG), ``image_rate_hz``
+/arm/state             cell.ArmState             θ, θ̇, τ, θ_ref, θ̇_ref, τ limit, every plant step
+/arm/grasp             cell.Grasp                N, M_A, M_B: nominal model vs plant contacts
+/plan                  cell.Plan                 each plan (samples, margins, release, certificate)
+/camera/markers        cell.CameraFrame          marker observations
+/camera/fit            cell.CameraFit            the ballistic fit and measured goal state
+/learning              cell.LearningTrial        per trial: virtual goal, measured, true, errors
+/job/goals             cell.CompiledGoal         compiled goals, ẏ windows and why
+/contacts              cell.Contact              contacts of the thrown part after release
+/outcome               cell.PartOutcome          the verdict per part;  /summary  cell.RunSummary
+=====================  ========================  ==========================================
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from cell.log import foxglove as fx
+from cell.model import frames
+from cell.model.flight import flight_states
+from cell.plan.report import plan_to_dict
+from cell.sim.part import marker_positions
+
+from . import scene3d
+from .render import Renderer, arm_polygon
+
+GAP_S = 0.2  # s of run clock between two throws
+TF_EVERY = 8  # plant steps between frame transforms (250 Hz at 0.5 ms)
+GRASP_EVERY = 4  # plant steps between grasp samples (500 Hz)
+
+
+def _z(z) -> dict | None:
+    if z is None or not np.all(np.isfinite(z)):
+        return None
+    return {"x": float(z[0]), "y": float(z[1]), "phi": float(z[2]), "ydot": float(z[3])}
+
+
+def _num(x) -> float | None:
+    return float(x) if x is not None and np.isfinite(x) else None
+
+
+class RunLogger:
+    """Writes a run to a :class:`cell.log.McapLog`; keeps the run's clock and the time spent logging and rendering."""
+
+    def __init__(self, log, spec, images: bool, image_rate_hz: float = 25.0):
+        self.log, self.spec = log, spec
+        self.images, self.image_rate = images, image_rate_hz
+        self.clock = 0  # ns
+        self.wall_log = 0.0
+        self.wall_render = 0.0
+        self.renderer: Renderer | None = None
+        self._parts_shown: set[int] = set()
+
+    # ------------------------------------------------------------------ basics
+    def event(self, level: str, name: str, text: str) -> None:
+        w = time.perf_counter()
+        self.log.write_proto("/events", fx.log_event(self.clock, level, name, text), self.clock)
+        self.wall_log += time.perf_counter() - w
+
+    def json(self, topic: str, schema: str, payload: dict, t_ns: int | None = None) -> None:
+        w = time.perf_counter()
+        self.log.write_json(topic, schema, payload, self.clock if t_ns is None else t_ns)
+        self.wall_log += time.perf_counter() - w
+
+    # ------------------------------------------------------------------ the cell
+    def cell(self, statics, fixtures) -> None:
+        """The static cell at t = 0: ``statics`` (StaticBody), ``fixtures`` (name, part spec, WorldPose)."""
+        w = time.perf_counter()
+        entities, polygons = [], []
+        colours = {"pallet": scene3d.WOOD, "obstacle": scene3d.STEEL, "conveyor": scene3d.DARK}
+        for body in statics:
+            rgba = colours.get(body.kind, scene3d.STEEL)
+            cubes = [fx.cube(b.center, b.quat, [2 * h for h in b.half_extents], rgba) for b in body.boxes]
+            entities.append(fx.entity(0, "world", f"{body.kind}/{body.name}", cubes=cubes, metadata={"kind": body.kind}))
+        transforms = [("world", "camera", (0.0, -1.5, 0.1), frames.quaternion_from_matrix(
+            np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])))]
+        for name, part, where in fixtures:
+            v, f = scene3d.part_mesh(part)
+            entities.append(fx.entity(0, f"fixture/{name}", f"fixture/{name}", meshes=[fx.triangles(v, f, scene3d.FIXTURE)],
+                                      frame_locked=True, metadata={"kind": "fixture", "part": part.name}))
+            transforms.append(("world", f"fixture/{name}", where.p, where.quat))
+        self.log.write_proto("/tf", fx.frame_transforms(0, transforms), 0)
+        self.log.write_proto("/scene", fx.scene_update(entities), 0)
+        self.wall_log += time.perf_counter() - w
+        if self.images:
+            for body in statics:
+                for b in body.boxes:
+                    polygons.append((_box_outline(b), colours.get(body.kind, scene3d.STEEL)))
+            self.renderer = Renderer(polygons)
+            self._fixtures = [(part, where.p, where.R, scene3d.FIXTURE) for name, part, where in fixtures]
+
+    def goals(self, compiled, goal_dicts) -> None:
+        for g in goal_dicts:
+            self.json("/job/goals", "cell.CompiledGoal", {"goal": g})
+
+    # ------------------------------------------------------------------ a throw
+    def throw(self, *, order, label, part, body, model, plan, command, record, frames_seen=None, fit=None,
+              true_z=None, virtual_goal=None, placed=(), contacts=()) -> None:
+        """One throw's segment: plan, arm, grasp, frames, camera, images, contacts; then the clock moves on."""
+        w = time.perf_counter()
+        t0 = self.clock
+        dt = record.time_step
+        ns = lambda t: t0 + int(round(float(t) * 1e9))  # noqa: E731 (plant clock → run clock)
+        who = {"part": part.name, "order": order, "throw": label}
+        self._scene_for_throw(order, part, record, plan, model, t0)
+        self.log.write_json("/plan", "cell.Plan", {**who, "virtual_goal": _z(virtual_goal), "plan": plan_to_dict(plan, model)}, t0)
+        self._arm(who, record, command, ns)
+        self._grasp(who, record, command, model, ns)
+        self._frames(order, record, ns)
+        if frames_seen is not None:
+            for t_after, pts in zip(frames_seen.t, frames_seen.points):
+                self.log.write_json("/camera/markers", "cell.CameraFrame",
+                                    {**who, "t_after_release": float(t_after), "points": pts.tolist()},
+                                    ns(record.release_time + t_after))
+        t_fit = record.release_time + plan.release.flight_time
+        if fit is not None:
+            self._fit(who, order, fit, frames_seen, true_z, ns(t_fit))
+        self._true_flight(order, record, ns(record.t[-1]))
+        for c in contacts:
+            self.log.write_json("/contacts", "cell.Contact", {**who, **c}, ns(record.release_time + c["start_after_release"]))
+        self.wall_log += time.perf_counter() - w
+        if self.images and self.renderer is not None:
+            self._images(order, label, part, body, record, placed, ns)
+        self.clock = ns(record.t[-1] + dt + GAP_S)
+
+    def _scene_for_throw(self, order, part, record, plan, model, t0) -> None:
+        boxes = scene3d.arm_boxes(self.spec, record.placement)
+        arm = fx.entity(t0, "arm", "arm", cubes=[fx.cube(c, fx.IDENTITY, s, rgba) for c, s, rgba in boxes], frame_locked=True)
+        entities = [arm]
+        if order not in self._parts_shown:
+            self._parts_shown.add(order)
+            v, f = scene3d.part_mesh(part)
+            entities.append(fx.entity(t0, f"part/{order}", f"part/{order}", meshes=[fx.triangles(v, f, scene3d.PART)],
+                                      frame_locked=True, metadata={"part": part.name, "order": order}))
+        rel = plan.release
+        t = np.linspace(0.0, rel.flight_time, 60)
+        states = flight_states([rel.theta, rel.theta_dot, rel.radius, rel.flight_time], model.d, model.gravity, t)
+        entities.append(fx.entity(t0, "world", f"flight/{order}/planned",
+                                  lines=[fx.line_strip(frames.plane_to_world(states[:, :2]), (0.2, 0.4, 1.0, 1.0))]))
+        self.log.write_proto("/scene", fx.scene_update(entities), t0)
+
+    def _arm(self, who, record, command, ns) -> None:
+        t = record.t
+        n = t.size
+        i_rel = record.release_index
+        tau_limit = self.spec.arm.torque_curve(np.abs(record.theta_dot))
+        th_ref, w_ref, _ = command.reference(t - record.motion_start)
+        moving = (t >= record.motion_start - 1e-12) & (np.arange(n) < i_rel)
+        settle = t < record.motion_start - 1e-12
+        th_ref = th_ref.tolist()  # before the motion: θ(0), at rest
+        w_ref = np.where(settle, 0.0, w_ref).tolist()
+        theta, theta_dot, tau, tf, lim = (a.tolist() for a in (record.theta, record.theta_dot, record.tau,
+                                                               record.tau_friction, np.asarray(tau_limit, float)))
+        for k in range(n):
+            before = k < i_rel
+            phase = "settle" if settle[k] else ("motion" if moving[k] else "brake")
+            self.log.write_json("/arm/state", "cell.ArmState", {
+                **who, "theta": theta[k], "theta_dot": theta_dot[k], "tau": tau[k],
+                "theta_ref": th_ref[k] if before else None, "theta_dot_ref": w_ref[k] if before else None,
+                "tau_limit": lim[k], "tau_friction": tf[k], "phase": phase}, ns(t[k]))
+
+    def _grasp(self, who, record, command, model, ns) -> None:
+        ks = np.arange(0, record.release_index, GRASP_EVERY)
+        if ks.size == 0:
+            return
+        t = record.t[ks]
+        th, w, a = command.reference(np.clip(t - record.motion_start, 0.0, None))
+        w = np.where(t < record.motion_start, 0.0, w)
+        a = np.where(t < record.motion_start, 0.0, a)
+        q = model.quantities(command.radius, th, w, a)
+        N = record.force_plate[ks]
+        moment = record.moment_plate[ks] if record.moment_plate is not None else None
+        res = model.part
+        for j, k in enumerate(ks):
+            m_a = m_b = None
+            if moment is not None:  # loads at A and B from the centre of pressure: M_A = −F_B (l_A + l_B), M_B = F_A (l_A + l_B)
+                m_a, m_b = float(moment[j] - N[j] * res.l_A), float(N[j] * res.l_B + moment[j])
+            self.log.write_json("/arm/grasp", "cell.Grasp", {
+                **who, "N_model": float(q["N"][j]), "M_A_model": float(q["M_A"][j]), "M_B_model": float(q["M_B"][j]),
+                "N_plant": float(N[j]), "M_A_plant": m_a, "M_B_plant": m_b}, ns(record.t[k]))
+
+    def _frames(self, order, record, ns) -> None:
+        child = f"part/{order}"
+        for k in range(0, record.t.size, TF_EVERY):
+            arm_q = frames.quaternion_from_matrix(frames.rotation_world(float(record.theta[k])))
+            part_q = frames.quaternion_from_matrix(record.R_WP[k])
+            msg = fx.frame_transforms(ns(record.t[k]), [("world", "arm", (0.0, 0.0, 0.0), arm_q),
+                                                        ("world", child, record.position_W[k], part_q)])
+            self.log.write_proto("/tf", msg, ns(record.t[k]))
+
+    def placed_frame(self, order, where) -> None:
+        """The part's frame where it rests (published when it is placed, or moved by a later throw)."""
+        self.log.write_proto("/tf", fx.frame_transforms(self.clock, [("world", f"part/{order}", where.p, where.quat)]), self.clock)
+
+    def _fit(self, who, order, fit, frames_seen, true_z, t_ns) -> None:
+        self.log.write_json("/camera/fit", "cell.CameraFit", {
+            **who, "ok": bool(fit.ok), "reason": fit.reason, "frames": int(fit.n_frames),
+            "dropped": int(frames_seen.dropped if frames_seen is not None else 0),
+            "measured": _z(fit.z), "measured_std": _z(fit.z_std), "true": _z(true_z),
+            "coef_x": [_num(c) for c in fit.coef_x], "coef_y": [_num(c) for c in fit.coef_y],
+            "coef_phi": [_num(c) for c in fit.coef_phi], "gravity_fit": _num(fit.gravity),
+            "residual_m": _num(fit.residual_rms)}, t_ns)
+        if fit.ok and frames_seen is not None and frames_seen.t.size:
+            t = np.linspace(float(frames_seen.t[0]), fit.flight_time, 40)
+            pts = frames.plane_to_world(fit.pose_at(t)[:, :2])
+            self.log.write_proto("/scene", fx.scene_update([fx.entity(t_ns, "world", f"flight/{order}/fitted",
+                                                                      lines=[fx.line_strip(pts, (0.1, 0.7, 0.2, 1.0))])]), t_ns)
+
+    def _true_flight(self, order, record, t_ns) -> None:
+        i = record.release_index
+        pts = record.position_W[i::10]
+        self.log.write_proto("/scene", fx.scene_update([fx.entity(t_ns, "world", f"flight/{order}/true",
+                                                                  lines=[fx.line_strip(pts, (0.9, 0.3, 0.1, 0.8), 0.001)])]), t_ns)
+
+    def _images(self, order, label, part, body, record, placed, ns) -> None:
+        w = time.perf_counter()
+        layer = self.renderer.placed_layer(self._fixtures + [(p, q.p, q.R, scene3d.PART) for p, q in placed])
+        arm = self.spec.arm
+        rel_markers = marker_positions(body) - body.com
+        period = max(int(round(1.0 / (self.image_rate * record.time_step))), 1)
+        start = max(record.release_index - int(0.1 / record.time_step), 0)
+        shots = []
+        for k in range(start, record.t.size, period):
+            poly_arm = arm_polygon(float(record.theta[k]), arm.plate_length, arm.plate_thickness, arm.pivot_offset)
+            p, R = record.position_W[k], record.R_WP[k]
+            outline = self.renderer.part_outline(part, p, R)
+            markers = frames.world_to_plane(p + rel_markers @ R.T)
+            t_after = record.t[k] - record.release_time
+            shots.append((ns(record.t[k]), self.renderer.frame(layer, poly_arm, outline, markers,
+                                                               f"#{order} {part.name} {label}  t = {t_after:+.3f} s")))
+        self.wall_render += time.perf_counter() - w
+        w = time.perf_counter()
+        for t_ns, data in shots:
+            self.log.write_proto("/camera/image", fx.image(t_ns, "camera", data, "jpeg"), t_ns)
+        self.wall_log += time.perf_counter() - w
+
+
+def _box_outline(box) -> np.ndarray:
+    """(4, 2) the plane outline of a world box whose local y is the plane normal."""
+    R = frames.matrix_from_quaternion(np.asarray(box.quat))
+    hx, _, hz = box.half_extents
+    corners = np.array([[-hx, 0, -hz], [hx, 0, -hz], [hx, 0, hz], [-hx, 0, hz]])
+    return frames.world_to_plane(np.asarray(box.center) + corners @ R.T)

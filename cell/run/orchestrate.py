@@ -1,0 +1,276 @@
+"""`cell.run`: a whole job on the simulated cell — compile, learn each throw, throw it for real, judge the landing.
+
+For each compiled goal, in throwing order:
+
+1. **learn** the throw on the plant (:func:`cell.learn.learn`, the virtual
+   goal of eqs 26–27) with trial throws in the cell as it is at that goal's
+   turn — pallets, fixtures, obstacles and the parts placed so far, fixed —
+   the part put back on the arm after each trial;
+2. **throw** it into the real cell: the last plan that was on target (else
+   the trial that came closest), with the parts placed so far free to be
+   pushed, the flight watched for contacts, the landing simulated by the
+   layout's ``capture`` model;
+3. **judge** it (:mod:`cell.run.verdict`) and, if placed, leave it where it
+   rests as an obstacle for the throws after it; a part a later throw moves
+   out of tolerance no longer counts as placed.
+
+Everything goes to the run's log (:mod:`cell.run.emit`) as it happens.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from cell.learn import LearnOptions, learn
+from cell.learn.sim_thrower import RECORD_MARGIN_S, SimThrower, command_from_plan
+from cell.plan import plan as plan_goal
+from cell.sim.cell_world import CellContents, cell_plant
+from cell.sim.landing import run_production
+from cell.task.compile import CompiledJob, ThrowGoal
+from cell.task.load import part_body, plant_spec, throw_model
+
+from . import scene3d
+from .result import PartOutcome
+from .verdict import Tolerance, judge
+
+IDEAL_SETTLE_S = 0.1  # an ideal capture holds the part at first touch: a short look after the flight is enough
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """How to run a job. ``images`` None: on for jobs of at most ``IMAGE_GOALS`` throws."""
+
+    seed: int = 0
+    images: bool | None = None
+    max_trials: int = 10
+
+
+IMAGE_GOALS = 12
+
+
+@dataclass(eq=False)
+class Placement:
+    """A part in the cell after its throw: where it should be, where it is."""
+
+    order: int
+    name: str  # the body's name in the plant and in messages (as the compiler names it)
+    part: object  # PartSpec
+    R_AP: np.ndarray  # the resting pose it was thrown in
+    goal: scene3d.WorldPose  # its compiled goal pose
+    expected: scene3d.WorldPose  # where it counts as placed
+    pose: scene3d.WorldPose  # where it is
+
+
+class JobRun:
+    """One run of a compiled job on the plant, writing to a :class:`~cell.run.emit.RunLogger`."""
+
+    def __init__(self, job, compiled: CompiledJob, logger, options: RunOptions, progress=None):
+        self.job, self.compiled, self.logger, self.options = job, compiled, logger, options
+        self.progress = progress or (lambda *a, **k: None)
+        layout = job.layout.data
+        self.capture = layout.capture
+        land = layout.landing
+        self.tol = Tolerance(land.position_tolerance_mm * 1e-3, math.radians(land.angle_tolerance_deg),
+                             math.radians(land.tilt_tolerance_deg), land.rest_speed_mm_s * 1e-3)
+        self.settle = land.settle_ms * 1e-3 if self.capture == "physics" else IDEAL_SETTLE_S
+        self.spec = plant_spec(job.layout)
+        self.statics = scene3d.static_bodies(job.scene)
+        self.fixtures = [(f.name, f.part, scene3d.placed_pose(f)) for f in job.scene.fixtures]
+        self.contact = dict(friction=land.friction, restitution=land.restitution, damping=land.damping_Ns_per_m,
+                            stiffness=None if land.stiffness_N_per_mm is None else land.stiffness_N_per_mm * 1e3)
+        self.placed: list[Placement] = []
+        self.outcomes: dict[int, PartOutcome] = {}
+        self.wall_plan = 0.0
+        self.wall_sim = 0.0
+
+    # ------------------------------------------------------------------ the cell at a goal's turn
+    def contents(self, dynamic: bool) -> CellContents:
+        bodies = [scene3d.placed_body(name, part, where) for name, part, where in self.fixtures]
+        bodies += [scene3d.placed_body(p.name, p.part, p.pose, dynamic) for p in self.placed]
+        return CellContents(self.statics, tuple(bodies), **self.contact)
+
+    def target_of(self, goal: ThrowGoal) -> tuple[str, frozenset, scene3d.WorldPose | None]:
+        """(what the JSON calls the target, the plant bodies it lands on, the target's nominal pose for a mate)."""
+        if self.job.data.sort is not None:
+            return goal.target, frozenset({goal.target.split("[")[0]}), None
+        step = self.job.data.assemble[goal.order - 1]
+        earlier = next((p for p in self.placed if p.name == step.onto), None)
+        if earlier is not None:
+            return step.onto, frozenset({step.onto}), earlier.goal
+        fixture = next((where for name, _, where in self.fixtures if name == step.onto), None)
+        return step.onto, frozenset({step.onto}), fixture  # None: the step it mates with was not placed
+
+    def placed_name(self, goal: ThrowGoal) -> str:
+        return f"{goal.part} in {goal.target}" if self.job.data.sort is not None else goal.target
+
+    # ------------------------------------------------------------------ the run
+    def run(self) -> list[PartOutcome]:
+        goals = self.compiled.goals
+        for goal in goals:
+            self.progress("goal", goal=goal, total=len(goals))
+            self.outcomes[goal.order] = self.throw_goal(goal)
+            self.progress("done", goal=goal, outcome=self.outcomes[goal.order])
+        return [self.outcomes[g.order] for g in goals]
+
+    def _planner(self, goal: ThrowGoal):
+        compiled = goal.plan
+        target = np.array([goal.x, goal.y, goal.phi, goal.ydot])
+
+        def planner(model, z):
+            w = time.perf_counter()
+            try:
+                if compiled is not None and np.array_equal(np.asarray(z, float), target):
+                    return compiled  # the compiler planned this very goal
+                return plan_goal(model, z, seed=self.options.seed)
+            finally:
+                self.wall_plan += time.perf_counter() - w
+
+        return planner
+
+    def throw_goal(self, goal: ThrowGoal) -> PartOutcome:
+        log = self.logger
+        target_name, targets, target_nominal = self.target_of(goal) if goal.target else ("", frozenset(), None)
+        base = dict(order=goal.order, part=goal.part, target=target_name, capture=self.capture)
+        log.event("info", "throw", f"#{goal.order} {goal.part} → {target_name or 'no target'}: start")
+        if not goal.feasible:
+            log.event("error", "verdict", f"#{goal.order} {goal.part}: no throw ({goal.reason})")
+            return PartOutcome(**base, success=False, trials=0, reason=f"no throw: {goal.reason}")
+        if self.job.data.sort is None and target_nominal is None:
+            why = f"its target {target_name} was not placed"
+            log.event("error", "verdict", f"#{goal.order} {goal.part}: {why}")
+            return PartOutcome(**base, success=False, trials=0, reason=why)
+        part = self.job.parts[goal.part]
+        model = throw_model(self.job.layout, part, goal.resting_pose)
+        body = part_body(part, goal.resting_pose)
+        z_goal = np.array([goal.x, goal.y, goal.phi, goal.ydot])
+        plant = cell_plant(self.spec, body, self.contents(dynamic=False))
+        try:
+            thrower = SimThrower(plant, model, seed=self.options.seed * 100003 + goal.order)
+            run = learn(model, z_goal, thrower, self._planner(goal), LearnOptions(max_trials=self.options.max_trials))
+            self._log_trials(goal, part, body, model, plant, thrower, run)
+            best = _production_trial(run)
+            if best is None:
+                log.event("error", "verdict", f"#{goal.order} {goal.part}: nothing to throw ({run.reason})")
+                return PartOutcome(**base, success=False, trials=len(run.trials), reason=f"learning failed: {run.reason}")
+            if not run.converged:
+                log.event("warning", "learning", f"#{goal.order} {goal.part}: {run.reason}; throwing trial {best.index}'s plan")
+            return self._production(goal, part, body, model, plant, best, run, base, targets, target_nominal)
+        finally:
+            plant.close()
+
+    def _log_trials(self, goal, part, body, model, plant, thrower, run) -> None:
+        placed = [(p.part, p.pose) for p in self.placed]
+        for trial, record in zip((t for t in run.trials if t.observation is not None), thrower.records):
+            self.wall_sim += record.wall_time_s
+            t_f = trial.plan.release.flight_time
+            rng = np.random.default_rng([thrower.seed, trial.index])  # the stream SimThrower measured it with
+            frames_seen, fit = plant.measure(record, t_f, rng)
+            command = command_from_plan(trial.plan, model, t_f + RECORD_MARGIN_S)
+            self.logger.throw(order=goal.order, label=f"trial {trial.index}", part=part, body=body, model=model,
+                              plan=trial.plan, command=command, record=record, frames_seen=frames_seen, fit=fit,
+                              true_z=trial.observation.true, virtual_goal=trial.virtual_goal, placed=placed)
+            self.logger.json("/learning", "cell.LearningTrial", _trial_dict(goal, trial, run))
+            self.progress("trial", goal=goal, trial=trial)
+        failed = [t for t in run.trials if t.observation is None]
+        for t in failed:
+            self.logger.event("warning", "learning", f"#{goal.order} trial {t.index}: {t.note} ({t.plan.reason})")
+
+    def _production(self, goal, part, body, model, plant, best, run, base, targets, target_nominal) -> PartOutcome:
+        log = self.logger
+        plan = best.plan
+        command = command_from_plan(plan, model, plan.release.flight_time + self.settle)
+        plant.world.contents = self.contents(dynamic=self.capture == "physics")
+        prod = run_production(plant.world, command, targets, self.capture)
+        self.wall_sim += prod.trial.wall_time_s
+        goal_pose = scene3d.goal_pose_world(goal.x, goal.y, goal.phi, part.pose(goal.resting_pose))
+        expected = goal_pose
+        target_actual = None
+        if target_nominal is not None:  # a mate: its place on the target as the target really lies now
+            name = next(iter(targets))
+            if name in prod.placed_after:
+                p, R = prod.placed_after[name]
+                target_actual = scene3d.WorldPose(p, R)
+                expected = target_actual.compose(target_nominal.inverse().compose(goal_pose))
+        R_AP = part_body(part, goal.resting_pose).R_AP
+        landing = judge(prod, f"#{goal.order} {goal.part}", targets, expected, R_AP, self.tol)
+        rng = np.random.default_rng([self.options.seed, goal.order, 0])
+        frames_seen, fit = plant.measure(prod.trial, plan.release.flight_time, rng)
+        log.throw(order=goal.order, label="production", part=part, body=body, model=model, plan=plan, command=command,
+                  record=prod.trial, frames_seen=frames_seen, fit=fit, true_z=prod.trial.goal_state(plan.release.flight_time),
+                  virtual_goal=best.virtual_goal, placed=[(p.part, p.pose) for p in self.placed], contacts=landing.contacts)
+        if landing.collision:
+            log.event("error", "collision", landing.collision)
+        self._moved_by(goal, prod)
+        if landing.ok:
+            self.placed.append(Placement(goal.order, self.placed_name(goal), part, R_AP, goal_pose, expected, landing.pose))
+            log.placed_frame(goal.order, landing.pose)
+        level = "info" if landing.ok else "error"
+        text = "placed" if landing.ok else landing.reason
+        log.event(level, "verdict", f"#{goal.order} {goal.part} → {base['target']}: {text} "
+                                    f"({landing.position_error * 1e3:.2f} mm, {math.degrees(landing.angle_error):.2f}°)")
+        details = {"learning": run.reason, "learned": run.converged, "thrown_trial": best.index,
+                   "rest_speed_mps": landing.rest_speed, "tilt_deg": math.degrees(landing.tilt), "landed_after_release_s": _finite(landing.landed_at),
+                   "contacts": list(landing.contacts), "captured_at_s": _finite(prod.captured_at)}
+        return PartOutcome(**base, success=landing.ok, trials=len(run.trials), position_error=landing.position_error,
+                           angle_error=landing.angle_error, collision=landing.collision, reason=landing.reason,
+                           learned=run.converged, details=details)
+
+    def _moved_by(self, goal, prod) -> None:
+        """Parts placed before that this throw moved: their new pose, and their verdict if out of tolerance."""
+        for p in self.placed:
+            if p.name not in prod.placed_after:
+                continue
+            pos, R = prod.placed_after[p.name]
+            p.pose = scene3d.WorldPose(pos, R)
+            distance, angle, tilt = p.expected.error_to(p.pose, p.R_AP)
+            miss = self.tol.miss(distance, angle, tilt)
+            if miss:
+                why = f"moved by the throw of #{goal.order}: now {miss}"
+                old = self.outcomes[p.order]
+                if old.success:
+                    self.outcomes[p.order] = dataclasses.replace(old, success=False, reason=why,
+                                                                 position_error=distance, angle_error=angle)
+                    self.logger.event("error", "verdict", f"#{p.order} {p.part.name}: {why}")
+            self.logger.placed_frame(p.order, p.pose)
+
+
+def _production_trial(run):
+    """The trial whose plan the production throw repeats: the last on target, else the closest, else None."""
+    measured = [t for t in run.trials if t.error_measured is not None]
+    if not measured:
+        return None
+    on_target = [t for t in measured if t.error_measured.within(run.options.tolerance)]
+    if on_target:
+        return on_target[-1]
+    return min(measured, key=lambda t: t.error_measured.ratio(run.options.tolerance))
+
+
+def _finite(x) -> float | None:
+    return float(x) if x is not None and np.isfinite(x) else None
+
+
+def _z(z) -> dict | None:
+    if z is None or not np.all(np.isfinite(z)):
+        return None
+    return {"x": float(z[0]), "y": float(z[1]), "phi": float(z[2]), "ydot": float(z[3])}
+
+
+def _err(e) -> dict | None:
+    if e is None:
+        return None
+    return {"position_mm": e.position_m * 1e3, "phi_deg": math.degrees(e.phi_rad), "ydot_mps": e.ydot_mps}
+
+
+def _trial_dict(goal, trial, run) -> dict:
+    obs = trial.observation
+    e = trial.error_measured
+    return {"part": goal.part, "order": goal.order, "throw": f"trial {trial.index}", "trial": trial.index,
+            "goal": _z(run.goal), "virtual_goal": _z(trial.virtual_goal), "measured": _z(obs.measured if obs else None),
+            "true": _z(obs.true if obs else None), "error_measured": _err(e), "error_true": _err(trial.error_true),
+            "grasp": obs.grasp if obs else None, "plan_status": trial.plan.status.value, "note": trial.note,
+            "on_target": bool(e is not None and e.within(run.options.tolerance))}

@@ -1,0 +1,145 @@
+"""`run_job`: load and compile a job, run it on the plant, log everything to one MCAP file, return the verdicts.
+
+The log is opened only once the job has loaded (bad input leaves no file)
+and is finished whatever happens: on success, on an error, and on Ctrl-C
+(the result then says ``interrupted`` and the log holds everything up to the
+throw under way). An existing log is never overwritten without ``force``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import platform
+import sys
+import time
+from importlib import metadata as importlib_metadata
+from pathlib import Path
+
+from cell.log import McapLog
+from cell.task.errors import CellInputError
+
+from .emit import RunLogger
+from .orchestrate import IMAGE_GOALS, JobRun, RunOptions
+from .result import PartOutcome, RunResult, Timing
+
+DEFAULT_JOB = Path(__file__).resolve().parents[2] / "tasks" / "sort_three.yaml"
+
+
+def _versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for dist in ("throwcell", "numpy", "scipy", "cvxpy", "clarabel", "pybullet", "mcap", "protobuf",
+                 "foxglove-schemas-protobuf", "pydantic"):
+        try:
+            out[dist] = importlib_metadata.version(dist)
+        except importlib_metadata.PackageNotFoundError:
+            out[dist] = "not installed"
+    return out
+
+
+def _attach_files(log: McapLog, job) -> None:
+    """The job's YAML files (job, layout, parts, fixtures' parts), as written, named by their paths."""
+    paths = [Path(job.path), Path(job.layout.path)] + [Path(p.path) for p in job.parts.values()]
+    paths += [Path(f.part.path) for f in job.scene.fixtures]
+    resolved = list(dict.fromkeys(p.resolve() for p in paths if p.is_file()))
+    root = Path(os.path.commonpath([str(p.parent) for p in resolved])) if resolved else Path(".")
+    for p in resolved:  # named relative to the folder that holds them all: tasks/sort_three.yaml, parts/block.yaml
+        log.attach(p.relative_to(root).as_posix(), p.read_bytes(), "application/yaml")
+
+
+def run_job(job_path=None, out=None, options: RunOptions = RunOptions(), force: bool = False, progress=None,
+            command_line=()) -> RunResult:
+    """Run a job file (None: ``tasks/sort_three.yaml``); log to ``out`` (None: ``<job name>.mcap`` here).
+
+    Raises :class:`~cell.task.errors.CellInputError` for bad input (the job, or an existing log without ``force``).
+    """
+    from cell.task.compile import compile_job
+    from cell.task.job import load_job
+    from cell.task.report import goal_to_dict
+
+    progress = progress or (lambda *a, **k: None)
+    _cold_planner()
+    wall0 = time.perf_counter()
+    job = load_job(job_path or DEFAULT_JOB)
+    t_load = time.perf_counter() - wall0
+    out = Path(out) if out is not None else Path(f"{job.name}.mcap")
+    if out.exists() and not force:
+        raise CellInputError(f"{out}: the log exists (use --force to overwrite it)")
+    if out.is_dir():
+        raise CellInputError(f"{out}: is a folder, not a log file")
+    images = options.images if options.images is not None else len(job.feed) <= IMAGE_GOALS
+    capture = job.layout.data.capture
+    log = McapLog(out, force=force)
+    logger = RunLogger(log, None, images)
+    outcomes: list[PartOutcome] = []
+    interrupted = False
+    t_compile = 0.0
+    jr = None
+    try:
+        log.metadata("run", {"job": job.name, "job_file": str(job.path), "seed": options.seed, "capture": capture,
+                             "images": images, "max_trials": options.max_trials,
+                             "command_line": json.dumps(list(command_line) or sys.argv),
+                             "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+        log.metadata("versions", _versions())
+        _attach_files(log, job)
+        progress("stage", text=f"compiling {job.name}")
+        t = time.perf_counter()
+        compiled = compile_job(job)
+        t_compile = time.perf_counter() - t
+        jr = JobRun(job, compiled, logger, options, progress)
+        logger.spec = jr.spec
+        logger.event("info", "run", f"job {job.name}: {len(compiled.goals)} throws, capture {capture}, seed {options.seed}")
+        logger.cell(jr.statics, jr.fixtures)
+        logger.goals(compiled, [goal_to_dict(g) for g in compiled.goals])
+        for g in compiled.goals:
+            if not g.feasible:
+                logger.event("warning", "compile", f"#{g.order} {g.part}: no clear, feasible throw ({g.reason})")
+        log.flush()
+        try:
+            outcomes = jr.run()
+        except KeyboardInterrupt:
+            interrupted = True
+            outcomes = [jr.outcomes[g.order] for g in compiled.goals if g.order in jr.outcomes]
+            logger.event("warning", "run", f"interrupted after {len(outcomes)} of {len(compiled.goals)} throws")
+        timing = _timing(t_load, t_compile, jr, logger, wall0)
+        result = RunResult(job.name, str(out), capture, tuple(outcomes), timing, options.seed, interrupted)
+        for p in outcomes:
+            logger.json("/outcome", "cell.PartOutcome", {**p.to_dict(), "order": p.order, "capture": p.capture,
+                                                         "learned": p.learned, "details": p.details})
+        logger.json("/summary", "cell.RunSummary", result.to_dict())
+        logger.event("info" if result.success else "error", "run",
+                     f"{sum(p.success for p in outcomes)}/{len(compiled.goals)} placed")
+        log.metadata("outcome", {"success": result.success, "interrupted": interrupted,
+                                 "parts": json.dumps([p.to_dict() for p in outcomes], allow_nan=False)})
+    except BaseException as err:
+        if not isinstance(err, KeyboardInterrupt):
+            try:
+                logger.event("error", "run", f"the run failed: {type(err).__name__}: {err}")
+            except Exception:
+                pass
+        raise
+    finally:
+        log.close()
+    return dataclasses.replace(result, timing=dataclasses.replace(result.timing, total=time.perf_counter() - wall0))
+
+
+def _cold_planner() -> None:
+    """Start from a cold planner, so a run never depends on what its process solved before.
+
+    The convex planner caches its compiled cvxpy programs; a re-solve through a
+    warm cache differs from a cold one in the last bits (3e-16 s of release time),
+    which a landing amplifies to ~10 µm. (cell.plan has no public reset: this reaches
+    for its cache, and says so.)
+    """
+    from cell.plan import phase_plane
+
+    compiled = getattr(phase_plane, "_compiled", None)
+    if compiled is not None and hasattr(compiled, "cache_clear"):
+        compiled.cache_clear()
+
+
+def _timing(t_load, t_compile, jr, logger, wall0) -> Timing:
+    return Timing(load=t_load, compile=t_compile, plan=jr.wall_plan if jr else 0.0, simulate=jr.wall_sim if jr else 0.0,
+                  log=logger.wall_log, render=logger.wall_render, total=time.perf_counter() - wall0)
+

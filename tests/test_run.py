@@ -1,0 +1,187 @@
+"""`cell run`: whole jobs end to end on the plant, their logs read back, interruption, seeds, capture models."""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+from collections import defaultdict
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cell.log.read import iter_log, read_attachments, read_metadata, read_summary
+from cell.run import RunOptions, run_job
+from tests.conftest import run_cli
+
+ROOT = Path(__file__).resolve().parents[1]
+PAPER = str(ROOT / "tasks" / "paper_throw.yaml")
+
+
+@pytest.fixture(scope="module")
+def paper_run(tmp_path_factory):
+    """`cell run tasks/paper_throw.yaml --json` once: (exit code, JSON, log path)."""
+    out = tmp_path_factory.mktemp("run") / "paper.mcap"
+    from cell.cli import main
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(["run", PAPER, "-o", str(out), "--json"])
+    return code, json.loads(buf.getvalue()), out
+
+
+def test_short_job_end_to_end(paper_run):
+    code, result, out = paper_run
+    assert code == 0
+    assert set(result) >= {"job", "log", "parts", "success", "wall_time_s"}
+    assert result["job"] == "paper_throw" and result["success"] is True and result["log"] == str(out)
+    (part,) = result["parts"]
+    assert set(part) == {"part", "target", "success", "trials", "final_error", "collision", "reason"}
+    assert part["part"] == "block" and part["target"] == "pallet_A[0]" and part["success"]
+    assert part["collision"] is None and part["reason"] is None and 1 <= part["trials"] <= 10
+    assert part["final_error"]["position_mm"] < 5.0 and part["final_error"]["phi_deg"] < 2.0
+    assert result["capture"] == "physics"
+
+
+def test_log_decodes_with_foxglove_schemas_and_one_clock(paper_run):
+    _, result, out = paper_run
+    summary = read_summary(out)
+    assert summary is not None and summary.statistics.message_count > 1000
+    schemas = {s.name: s for s in summary.schemas.values()}
+    channels = {c.topic: c for c in summary.channels.values()}
+    for topic, schema in {"/scene": "foxglove.SceneUpdate", "/tf": "foxglove.FrameTransforms", "/events": "foxglove.Log",
+                          "/camera/image": "foxglove.CompressedImage"}.items():
+        assert schemas[summary.schemas[channels[topic].schema_id].name].encoding == "protobuf"
+        assert summary.schemas[channels[topic].schema_id].name == schema
+    for topic in ("/arm/state", "/arm/grasp", "/plan", "/camera/markers", "/camera/fit", "/learning", "/job/goals",
+                  "/outcome", "/summary"):
+        schema = summary.schemas[channels[topic].schema_id]
+        assert channels[topic].message_encoding == "json" and schema.encoding == "jsonschema"
+        assert json.loads(schema.data)["type"] == "object"
+
+    last = defaultdict(int)
+    count = 0
+    parents: dict[str, set] = defaultdict(set)
+    frame_ids = set()
+    for m in iter_log(out):  # every message decodes
+        count += 1
+        assert m.log_time >= last[m.topic], f"{m.topic} went back in time"
+        last[m.topic] = m.log_time
+        if m.topic == "/tf":
+            for tr in m.message.transforms:
+                parents[tr.child_frame_id].add(tr.parent_frame_id)
+                q = tr.rotation
+                assert abs(q.x**2 + q.y**2 + q.z**2 + q.w**2 - 1.0) < 1e-6  # set, unit
+        elif m.topic == "/scene":
+            for e in m.message.entities:
+                frame_ids.add(e.frame_id)
+                for c in e.cubes:
+                    assert c.size.x > 0 and c.size.y > 0 and c.size.z > 0 and c.color.a > 0
+                    o = c.pose.orientation
+                    assert abs(o.x**2 + o.y**2 + o.z**2 + o.w**2 - 1.0) < 1e-6
+                for t in e.triangles:
+                    assert len(t.indices) % 3 == 0 and len(t.points) > 0 and t.color.a > 0
+        elif m.topic == "/camera/image":
+            assert m.message.format == "jpeg" and m.message.data[:2] == b"\xff\xd8"
+        elif m.topic == "/arm/state":
+            assert np.isfinite(m.message["theta"]) and m.message["tau_limit"] > 0
+    assert count == summary.statistics.message_count
+    # frames form a tree rooted at the world: one parent each, no cycles, every entity's frame in it
+    assert all(len(p) == 1 for p in parents.values())
+    parent = {c: next(iter(p)) for c, p in parents.items()}
+    for child in parent:
+        seen, f = set(), child
+        while f in parent:
+            assert f not in seen
+            seen.add(f)
+            f = parent[f]
+        assert f == "world"
+    assert frame_ids <= set(parent) | {"world"}
+    # simulated time in ns: a few seconds of plant time, not wall-clock epoch
+    assert 1e9 < max(last.values()) < 60e9
+    attachments = read_attachments(out)
+    assert "tasks/paper_throw.yaml" in attachments and "layouts/paper_cell.yaml" in attachments
+    meta = read_metadata(out)
+    assert meta["run"]["seed"] == "0" and meta["run"]["capture"] == "physics" and "pybullet" in meta["versions"]
+
+
+def test_same_seed_same_results(paper_run, tmp_path):
+    # once more in a process of its own, as a user runs it, and once in this one (whatever it solved before:
+    # a run starts from a cold planner), both bit for bit
+    _, first, out = paper_run
+    inside = run_job(PAPER, tmp_path / "inside.mcap", RunOptions(seed=0, images=False))
+    assert [p.to_dict() for p in inside.parts] == first["parts"]
+    again = tmp_path / "again.mcap"
+    proc = subprocess.run([sys.executable, "-m", "cell.cli", "run", PAPER, "-o", str(again), "--json", "--no-images",
+                           "--seed", "0"], capture_output=True, text=True, encoding="utf-8", timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads(proc.stdout)["parts"] == first["parts"]
+    learning = lambda path: [m.message for m in iter_log(path, topics=["/learning"])]  # noqa: E731
+    assert learning(out) == learning(again)
+
+
+def test_existing_log_needs_force(paper_run, tmp_path, capsys):
+    out = tmp_path / "taken.mcap"
+    out.write_bytes(b"mine")
+    code, stdout, err = run_cli(capsys, "run", PAPER, "-o", str(out))
+    assert code == 2 and out.read_bytes() == b"mine"
+    assert err.strip().count("\n") == 0 and "--force" in err and "Traceback" not in err
+
+
+def test_bad_job_is_one_line_exit_2(tmp_path, capsys):
+    code, _, err = run_cli(capsys, "run", str(tmp_path / "missing.yaml"), "-o", str(tmp_path / "x.mcap"))
+    assert code == 2 and "file not found" in err and err.strip().count("\n") == 0
+    assert not (tmp_path / "x.mcap").exists()
+
+
+def test_interrupted_run_leaves_a_readable_log(tmp_path):
+    out = tmp_path / "cut.mcap"
+
+    def progress(event, **info):
+        if event == "trial" and info["trial"].index == 2:
+            raise KeyboardInterrupt
+
+    result = run_job(PAPER, out, RunOptions(images=False), progress=progress)
+    assert result.interrupted and not result.success
+    topics = defaultdict(int)
+    for m in iter_log(out):
+        topics[m.topic] += 1
+    assert topics["/learning"] == 2 and topics["/arm/state"] > 500 and topics["/summary"] == 1
+    assert read_summary(out) is not None
+    events = [m.message.message for m in iter_log(out, topics=["/events"])]
+    assert any("interrupted" in e for e in events)
+
+
+def _project_copy(tmp_path: Path, capture: str) -> Path:
+    """A copy of the paper's cell and block with ``capture`` set; returns its paper_throw job."""
+    for folder in ("parts", "layouts", "tasks"):
+        shutil.copytree(ROOT / folder, tmp_path / folder)
+    layout = tmp_path / "layouts" / "paper_cell.yaml"
+    layout.write_text(layout.read_text().replace("capture: physics", f"capture: {capture}"))
+    return tmp_path / "tasks" / "paper_throw.yaml"
+
+
+def test_ideal_capture_is_selectable_in_the_layout(tmp_path):
+    job = _project_copy(tmp_path, "ideal")
+    result = run_job(job, tmp_path / "ideal.mcap", RunOptions(images=False))
+    assert result.capture == "ideal" and result.success
+    (part,) = result.parts
+    assert part.details["captured_at_s"] is not None  # held on its first touch of the nest
+    assert part.position_error < 3e-3  # where it first touched: within a catch gap of the goal
+    assert read_metadata(tmp_path / "ideal.mcap")["run"]["capture"] == "ideal"
+
+
+@pytest.mark.parametrize("job, targets", [
+    ("sort_three.yaml", ["pallet_A[0]", "pallet_B[0]", "pallet_C[0]"]),
+    ("assemble_ht.yaml", ["inverted_t", "h_on_t"]),
+])
+def test_paper_jobs_place_every_part(job, targets, tmp_path):
+    result = run_job(ROOT / "tasks" / job, tmp_path / "job.mcap", RunOptions(images=False))
+    assert result.success, [p.reason for p in result.parts]
+    assert [p.target for p in result.parts] == targets
+    for p in result.parts:
+        assert p.collision is None and p.position_error < 5e-3 and p.angle_error < np.radians(2.0)
