@@ -9,6 +9,7 @@ import time
 
 import numpy as np
 
+from ..learn.report import error_dict, state_dict
 from .common import EXIT_FAILED, EXIT_OK, add_cell_arguments, finite_float, load_cell, positive_int
 
 
@@ -62,16 +63,6 @@ def run(args) -> int:
     return EXIT_OK if result.converged else EXIT_FAILED
 
 
-def _z(z) -> dict | None:
-    if z is None or not np.all(np.isfinite(z)):
-        return None
-    return {"x": float(z[0]), "y": float(z[1]), "phi": float(z[2]), "ydot": float(z[3])}
-
-
-def _err(e) -> dict | None:
-    if e is None:
-        return None
-    return {"position_mm": e.position_m * 1e3, "phi_deg": math.degrees(e.phi_rad), "ydot_mps": e.ydot_mps}
 
 
 def run_to_dict(result, spec, wall_time_s: float) -> dict:
@@ -82,12 +73,12 @@ def run_to_dict(result, spec, wall_time_s: float) -> dict:
         release = t.plan.release
         trials.append({
             "trial": t.index,
-            "virtual_goal": _z(t.virtual_goal),
-            "measured": _z(obs.measured) if obs else None,
-            "measured_std": _z(obs.measured_std) if obs and obs.ok else None,
-            "true": _z(obs.true) if obs else None,
-            "error_true": _err(t.error_true),
-            "error_measured": _err(t.error_measured),
+            "virtual_goal": state_dict(t.virtual_goal),
+            "measured": state_dict(obs.measured) if obs else None,
+            "measured_std": state_dict(obs.measured_std) if obs and obs.ok else None,
+            "true": state_dict(obs.true) if obs else None,
+            "error_true": error_dict(t.error_true),
+            "error_measured": error_dict(t.error_measured),
             "grasp": obs.grasp if obs else None,
             "plan_status": t.plan.status.value,
             "plan_reason": t.plan.reason,
@@ -103,7 +94,7 @@ def run_to_dict(result, spec, wall_time_s: float) -> dict:
         "converged": result.converged,
         "trials_to_tolerance": result.trials_to_tolerance,
         "reason": result.reason,
-        "goal": _z(result.goal),
+        "goal": state_dict(result.goal),
         "tolerance": {"position_mm": tol.position_m * 1e3, "phi_deg": math.degrees(tol.phi_rad), "ydot_mps": tol.ydot_mps},
         "gain": list(result.options.gain),
         "trials": trials,

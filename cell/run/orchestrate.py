@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from cell.learn import LearnOptions, learn
+from cell.learn.report import error_dict, state_dict
 from cell.learn.sim_thrower import RECORD_MARGIN_S, SimThrower, command_from_plan
 from cell.plan import plan as plan_goal
 from cell.sim.cell_world import CellContents, cell_plant
@@ -254,23 +255,13 @@ def _finite(x) -> float | None:
     return float(x) if x is not None and np.isfinite(x) else None
 
 
-def _z(z) -> dict | None:
-    if z is None or not np.all(np.isfinite(z)):
-        return None
-    return {"x": float(z[0]), "y": float(z[1]), "phi": float(z[2]), "ydot": float(z[3])}
-
-
-def _err(e) -> dict | None:
-    if e is None:
-        return None
-    return {"position_mm": e.position_m * 1e3, "phi_deg": math.degrees(e.phi_rad), "ydot_mps": e.ydot_mps}
 
 
 def _trial_dict(goal, trial, run) -> dict:
     obs = trial.observation
     e = trial.error_measured
     return {"part": goal.part, "order": goal.order, "throw": f"trial {trial.index}", "trial": trial.index,
-            "goal": _z(run.goal), "virtual_goal": _z(trial.virtual_goal), "measured": _z(obs.measured if obs else None),
-            "true": _z(obs.true if obs else None), "error_measured": _err(e), "error_true": _err(trial.error_true),
+            "goal": state_dict(run.goal), "virtual_goal": state_dict(trial.virtual_goal), "measured": state_dict(obs.measured if obs else None),
+            "true": state_dict(obs.true if obs else None), "error_measured": error_dict(e), "error_true": error_dict(trial.error_true),
             "grasp": obs.grasp if obs else None, "plan_status": trial.plan.status.value, "note": trial.note,
             "on_target": bool(e is not None and e.within(run.options.tolerance))}
