@@ -42,3 +42,17 @@ def load_cell(args):
     layout = load_layout(args.cell or DEFAULT_LAYOUT)
     part = load_part(args.part or DEFAULT_PART)
     return layout, part, throw_model(layout, part, args.pose)
+
+
+def read_log(read, path):
+    """``read(path)`` for a run log; raises CellInputError (exit 2) when it is missing or unreadable."""
+    from mcap.exceptions import McapError
+
+    from ..task.errors import CellInputError
+
+    try:
+        return read(path)
+    except FileNotFoundError:
+        raise CellInputError(f"{path}: file not found") from None
+    except (McapError, OSError, ValueError) as e:
+        raise CellInputError(f"{path}: not a readable MCAP log ({type(e).__name__}: {e})") from None

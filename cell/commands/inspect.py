@@ -3,9 +3,8 @@
 from __future__ import annotations
 
 import json
-import sys
 
-from .common import EXIT_BAD_INPUT, EXIT_OK
+from .common import EXIT_OK, read_log
 
 
 def add_parser(sub) -> None:
@@ -38,16 +37,7 @@ def summarise(path) -> dict:
 
 
 def run(args) -> int:
-    from mcap.exceptions import McapError
-
-    try:
-        info = summarise(args.log)
-    except FileNotFoundError:
-        print(f"{args.log}: file not found", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except (McapError, OSError, ValueError) as e:
-        print(f"{args.log}: not a readable MCAP log ({type(e).__name__}: {e})", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    info = read_log(summarise, args.log)
     if args.json:
         print(json.dumps(info, allow_nan=False, ensure_ascii=False))
         return EXIT_OK

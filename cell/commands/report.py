@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .common import EXIT_BAD_INPUT, EXIT_OK
+from .common import EXIT_BAD_INPUT, EXIT_OK, read_log
 
 
 def add_parser(sub) -> None:
@@ -146,8 +146,6 @@ def _save(fig, path: Path) -> Path:
 
 
 def run(args) -> int:
-    from mcap.exceptions import McapError
-
     out = Path(args.output)
     if out.exists() and not out.is_dir():
         print(f"{out}: exists and is not a folder", file=sys.stderr)
@@ -156,14 +154,7 @@ def run(args) -> int:
     if existing and not args.force:
         print(f"{out}: already holds {', '.join(existing)} (use --force to overwrite)", file=sys.stderr)
         return EXIT_BAD_INPUT
-    try:
-        data = collect(args.log)
-    except FileNotFoundError:
-        print(f"{args.log}: file not found", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except (McapError, OSError, ValueError) as e:
-        print(f"{args.log}: not a readable MCAP log ({type(e).__name__}: {e})", file=sys.stderr)
-        return EXIT_BAD_INPUT
+    data = read_log(collect, args.log)
     out.mkdir(parents=True, exist_ok=True)
     for path in figures(data, out):
         print(path)
