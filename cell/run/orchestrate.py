@@ -70,7 +70,8 @@ class Placement:
 class JobRun:
     """One run of a compiled job on the plant, writing to a :class:`~cell.run.emit.RunLogger`."""
 
-    def __init__(self, job, compiled: CompiledJob, logger, options: RunOptions, progress=None):
+    def __init__(self, job, compiled: CompiledJob, logger, options: RunOptions, progress=None, spec=None):
+        """``spec``: the plant to run on (None: the layout's own; a sweep passes a perturbed one)."""
         self.job, self.compiled, self.logger, self.options = job, compiled, logger, options
         self.progress = progress or (lambda *a, **k: None)
         layout = job.layout.data
@@ -79,7 +80,7 @@ class JobRun:
         self.tol = Tolerance(land.position_tolerance_mm * 1e-3, math.radians(land.angle_tolerance_deg),
                              math.radians(land.tilt_tolerance_deg), land.rest_speed_mm_s * 1e-3)
         self.settle = land.settle_ms * 1e-3 if self.capture == "physics" else IDEAL_SETTLE_S
-        self.spec = plant_spec(job.layout)
+        self.spec = spec if spec is not None else plant_spec(job.layout)
         self.statics = scene3d.static_bodies(job.scene)
         self.fixtures = [(f.name, f.part, scene3d.placed_pose(f)) for f in job.scene.fixtures]
         self.contact = dict(friction=land.friction, restitution=land.restitution, damping=land.damping_Ns_per_m,
