@@ -11,10 +11,10 @@ import argparse
 import os
 import sys
 
-from .commands import compile, inspect, plan, report, run, schema, throw, validate
+from .commands import compile, inspect, plan, report, run, schema, sweep, throw, validate
 from .commands.common import EXIT_BAD_INPUT, EXIT_INTERNAL
 
-COMMANDS = (plan, throw, validate, schema, compile, run, inspect, report)
+COMMANDS = (plan, throw, validate, schema, compile, run, inspect, report, sweep)
 
 
 class _Parser(argparse.ArgumentParser):

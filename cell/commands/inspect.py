@@ -33,7 +33,15 @@ def summarise(path) -> dict:
     return {"log": str(path), "run": meta.get("run", {}), "topics": topics, "time_span_s": span,
             "messages": sum(t["count"] for t in topics.values()), "attachments": sorted(read_attachments(path)),
             "parts": outcomes, "success": None if summary is None else summary["success"],
-            "wall_time_s": None if summary is None else summary["wall_time_s"]}
+            "wall_time_s": _wall_time(meta)}
+
+
+def _wall_time(meta: dict) -> float | None:
+    """The run's wall time from the ``timing`` metadata (None for a run that did not finish)."""
+    try:
+        return float(meta["timing"]["total_s"])
+    except (KeyError, TypeError, ValueError):
+        return None
 
 
 def run(args) -> int:
@@ -56,6 +64,7 @@ def run(args) -> int:
     if info["success"] is None:
         lines.append("no summary: the run did not finish (interrupted or failed)")
     else:
-        lines.append(f"run {'succeeded' if info['success'] else 'FAILED'} in {info['wall_time_s']:.1f} s")
+        took = "" if info["wall_time_s"] is None else f" in {info['wall_time_s']:.1f} s"
+        lines.append(f"run {'succeeded' if info['success'] else 'FAILED'}{took}")
     print("\n".join(lines))
     return EXIT_OK

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-import signal
 import sys
 
 from .common import EXIT_FAILED, EXIT_OK
@@ -22,22 +21,16 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-def _terminate(signum, frame):  # SIGTERM finishes the log like Ctrl-C does
-    raise KeyboardInterrupt
-
-
 def run(args) -> int:
+    from ..log import interrupts_between_records
     from ..run import RunOptions, format_table, run_job
     from ..run.progress import Progress
 
     options = RunOptions(seed=args.seed, images=False if args.no_images else None)
-    previous = signal.signal(signal.SIGTERM, _terminate)
-    try:
-        with Progress(enabled=sys.stderr.isatty() and not args.json) as progress:
-            result = run_job(args.job, args.output, options, force=args.force, progress=progress,
-                             command_line=["cell", *sys.argv[1:]])
-    finally:
-        signal.signal(signal.SIGTERM, previous)
+    # SIGTERM finishes the log like Ctrl-C does; neither cuts a record in half
+    with interrupts_between_records(), Progress(enabled=sys.stderr.isatty() and not args.json) as progress:
+        result = run_job(args.job, args.output, options, force=args.force, progress=progress,
+                         command_line=["cell", *sys.argv[1:]])
     if args.json:
         print(json.dumps(result.to_dict(), allow_nan=False, ensure_ascii=False))
     else:

@@ -77,7 +77,9 @@ JSON_SCHEMAS: dict[str, dict] = {
         required=["part", "target", "success", "trials", "final_error", "collision", "reason"],
     ),
     "cell.RunSummary": _obj(
-        "cell.RunSummary", "The run's result: the `cell run --json` object.",
-        {"job": _STR, "log": _STR, "parts": {"type": "array"}, "success": {"type": "boolean"}, "wall_time_s": _NUM},
+        "cell.RunSummary", "The run's result: the `cell run --json` object without the wall clock and the log's path "
+        "(those are in the file's metadata), so runs of one job and seed log the same payloads.",
+        {"job": _STR, "parts": {"type": "array"}, "success": {"type": "boolean"}, "capture": _STR,
+         "seed": {"type": "integer"}, "interrupted": {"type": "boolean"}},
     ),
 }

@@ -10,18 +10,68 @@ Safe against failure: chunks are flushed to disk at most every
 ``flush_interval_s`` of wall time, and :meth:`McapLog.close` (called by the
 context manager, so on any error and on Ctrl-C) finishes the file with its
 summary. A file that already exists is refused unless ``force``.
+
+Signals: a SIGINT or SIGTERM that arrives while a record is being written
+would leave the writer's chunk half built, and the finished file unreadable.
+:func:`interrupts_between_records` installs handlers that raise
+``KeyboardInterrupt`` at once outside the writer and defer it to the end of
+the write inside it. A SIGKILL cannot be caught: the file then ends at the
+last flush, so at most ``flush_interval_s`` of wall time (1 s) of messages is
+lost, and :func:`cell.log.read.iter_log` reads the rest.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import signal
+import threading
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
 
 from .schemas import JSON_SCHEMAS
+
+
+_writing = 0  # depth of writer calls under way in this process (the main thread's signal handlers read it)
+_deferred: list[int] = []  # signals that arrived while writing
+
+
+@contextmanager
+def _record():
+    """A stretch no SIGINT/SIGTERM may cut: one arriving is raised as KeyboardInterrupt when it ends."""
+    global _writing
+    _writing += 1
+    try:
+        yield
+    finally:
+        _writing -= 1
+        if _writing == 0 and _deferred:
+            _deferred.clear()
+            raise KeyboardInterrupt
+
+
+def _interrupt(signum, frame) -> None:
+    if _writing:
+        _deferred.append(signum)
+    else:
+        raise KeyboardInterrupt
+
+
+@contextmanager
+def interrupts_between_records():
+    """SIGINT and SIGTERM raise KeyboardInterrupt, never inside a log write (main thread only; else a no-op)."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 class LogExistsError(FileExistsError):
@@ -89,7 +139,7 @@ class McapLog:
         self._channels[topic] = (cid, schema_name)
         return cid
 
-    def _add(self, topic: str, channel: int, t_ns: int, data: bytes) -> None:
+    def _add(self, topic: str, channel: int, t_ns: int, data: bytes) -> None:  # callers hold _record()
         t_ns = int(t_ns)
         if t_ns < 0:
             raise ValueError(f"{topic}: negative time {t_ns} ns")
@@ -107,42 +157,50 @@ class McapLog:
     def write_proto(self, topic: str, message, t_ns: int) -> None:
         """A protobuf message (a ``foxglove.*`` class) on ``topic`` at ``t_ns``."""
         cls = type(message)
-        channel = self._channel(topic, cls.DESCRIPTOR.full_name, "protobuf", lambda: _descriptor_set(cls), "protobuf")
-        self._add(topic, channel, t_ns, message.SerializeToString())
+        data = message.SerializeToString()
+        with _record():
+            channel = self._channel(topic, cls.DESCRIPTOR.full_name, "protobuf", lambda: _descriptor_set(cls), "protobuf")
+            self._add(topic, channel, t_ns, data)
 
     def write_json(self, topic: str, schema_name: str, payload: dict, t_ns: int) -> None:
         """A JSON object on ``topic`` at ``t_ns``; ``schema_name`` is a key of :data:`JSON_SCHEMAS`."""
         schema = JSON_SCHEMAS[schema_name]
-        channel = self._channel(topic, schema_name, "jsonschema",
-                                lambda: json.dumps(schema, allow_nan=False).encode(), "json")
-        self._add(topic, channel, t_ns, json.dumps(payload, allow_nan=False, ensure_ascii=False).encode())
+        data = json.dumps(payload, allow_nan=False, ensure_ascii=False).encode()
+        with _record():
+            channel = self._channel(topic, schema_name, "jsonschema",
+                                    lambda: json.dumps(schema, allow_nan=False).encode(), "json")
+            self._add(topic, channel, t_ns, data)
 
     # ------------------------------------------------------------------ the rest
     def attach(self, name: str, data: bytes, media_type: str = "text/plain", t_ns: int = 0) -> None:
-        self._writer.add_attachment(create_time=int(t_ns), log_time=int(t_ns), name=name, media_type=media_type, data=data)
+        with _record():
+            self._writer.add_attachment(create_time=int(t_ns), log_time=int(t_ns), name=name, media_type=media_type, data=data)
 
     def metadata(self, name: str, values: dict) -> None:
         """A metadata record: string keys and string values only."""
-        self._writer.add_metadata(name, {str(k): str(v) for k, v in values.items()})
+        with _record():
+            self._writer.add_metadata(name, {str(k): str(v) for k, v in values.items()})
 
     def flush(self) -> None:
         """Write the open chunk to disk (a run that dies after this leaves these messages readable)."""
-        self._writer.flush()
-        try:
-            os.fsync(self._stream.fileno())
-        except OSError:
-            pass
-        self._last_flush = time.perf_counter()
+        with _record():
+            self._writer.flush()
+            try:
+                os.fsync(self._stream.fileno())
+            except OSError:
+                pass
+            self._last_flush = time.perf_counter()
 
     def close(self) -> None:
         """Finish the file (summary, indexes, footer); safe to call twice."""
         if self.closed:
             return
         self.closed = True
-        try:
-            self._writer.finish()
-        finally:
-            self._stream.close()
+        with _record():
+            try:
+                self._writer.finish()
+            finally:
+                self._stream.close()
 
     def __enter__(self) -> McapLog:
         return self

@@ -77,7 +77,7 @@ def run_job(job_path=None, out=None, options: RunOptions = RunOptions(), force: 
     t_compile = 0.0
     jr = None
     try:
-        log.metadata("run", {"job": job.name, "job_file": str(job.path), "seed": options.seed, "capture": capture,
+        log.metadata("run", {"job": job.name, "job_file": str(job.path), "log_file": str(out), "seed": options.seed, "capture": capture,
                              "images": images, "max_trials": options.max_trials,
                              "command_line": json.dumps(list(command_line) or sys.argv),
                              "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
@@ -107,11 +107,12 @@ def run_job(job_path=None, out=None, options: RunOptions = RunOptions(), force: 
         for p in outcomes:
             logger.json("/outcome", "cell.PartOutcome", {**p.to_dict(), "order": p.order, "capture": p.capture,
                                                          "learned": p.learned, "details": p.details})
-        logger.json("/summary", "cell.RunSummary", result.to_dict())
+        logger.json("/summary", "cell.RunSummary", summary_payload(result))
         logger.event("info" if result.success else "error", "run",
                      f"{sum(p.success for p in outcomes)}/{len(compiled.goals)} placed")
         log.metadata("outcome", {"success": result.success, "interrupted": interrupted,
                                  "parts": json.dumps([p.to_dict() for p in outcomes], allow_nan=False)})
+        log.metadata("timing", {f"{k}_s": f"{v:.3f}" for k, v in _timing(t_load, t_compile, jr, logger, wall0).to_dict().items()})
     except BaseException as err:
         if not isinstance(err, KeyboardInterrupt):
             try:
@@ -122,6 +123,17 @@ def run_job(job_path=None, out=None, options: RunOptions = RunOptions(), force: 
     finally:
         log.close()
     return dataclasses.replace(result, timing=dataclasses.replace(result.timing, total=time.perf_counter() - wall0))
+
+
+def summary_payload(result: RunResult) -> dict:
+    """The run's verdict as logged on /summary: the `--json` object without the wall clock and the log's own path.
+
+    Those two differ between runs that are otherwise the same; they are in the
+    ``timing`` and ``run`` metadata instead, so two runs of one job and seed log
+    the same payloads byte for byte.
+    """
+    out = {k: v for k, v in result.to_dict().items() if k not in ("log", "wall_time_s", "timing_s")}
+    return {**out, "interrupted": result.interrupted}
 
 
 def _cold_planner() -> None:
