@@ -109,19 +109,51 @@ def test_log_decodes_with_foxglove_schemas_and_one_clock(paper_run):
     assert meta["run"]["seed"] == "0" and meta["run"]["capture"] == "physics" and "pybullet" in meta["versions"]
 
 
+def _payloads(path) -> list[tuple[str, str, int, bytes]]:
+    """Every message of a log as written: (topic, schema, log time, bytes), in file order."""
+    from mcap.reader import make_reader
+
+    with open(path, "rb") as stream:
+        return [(c.topic, s.name if s else "", m.log_time, m.data) for s, c, m in make_reader(stream).iter_messages()]
+
+
+WALL_CLOCK = {"run": ("started_utc", "command_line", "log_file"), "timing": None}  # metadata that may differ
+
+
+def _metadata_without_wall_clock(path) -> dict:
+    out = {}
+    for name, values in read_metadata(path).items():
+        drop = WALL_CLOCK.get(name, ())
+        if drop is not None:
+            out[name] = {k: v for k, v in values.items() if k not in drop}
+    return out
+
+
 def test_same_seed_same_results(paper_run, tmp_path):
-    # once more in a process of its own, as a user runs it, and once in this one (whatever it solved before:
-    # a run starts from a cold planner), both bit for bit
+    """Same job and seed: the same outcomes and the same logged payloads byte for byte, images included, whether
+    run in a process of its own (as a user runs it) or in this one after other solves (a run starts cold)."""
     _, first, out = paper_run
-    inside = run_job(PAPER, tmp_path / "inside.mcap", RunOptions(seed=0, images=False))
-    assert [p.to_dict() for p in inside.parts] == first["parts"]
+    inside = tmp_path / "inside.mcap"
+    result = run_job(PAPER, inside, RunOptions(seed=0))
+    assert [p.to_dict() for p in result.parts] == first["parts"]
     again = tmp_path / "again.mcap"
-    proc = subprocess.run([sys.executable, "-m", "cell.cli", "run", PAPER, "-o", str(again), "--json", "--no-images",
-                           "--seed", "0"], capture_output=True, text=True, encoding="utf-8", timeout=120)
+    proc = subprocess.run([sys.executable, "-m", "cell.cli", "run", PAPER, "-o", str(again), "--json", "--seed", "0"],
+                          capture_output=True, text=True, encoding="utf-8", timeout=120)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["parts"] == first["parts"]
-    learning = lambda path: [m.message for m in iter_log(path, topics=["/learning"])]  # noqa: E731
-    assert learning(out) == learning(again)
+    reference = _payloads(out)
+    assert len(reference) > 1000 and any(topic == "/camera/image" for topic, *_ in reference)
+    for other in (inside, again):
+        got = _payloads(other)
+        assert len(got) == len(reference)
+        differing = [a[:3] for a, b in zip(reference, got) if a != b]
+        assert not differing, differing[:5]
+        assert read_attachments(other) == read_attachments(out)
+        assert _metadata_without_wall_clock(other) == _metadata_without_wall_clock(out)
+    # and a different seed is a different run (the check can fail)
+    other_seed = tmp_path / "seed1.mcap"
+    run_job(PAPER, other_seed, RunOptions(seed=1, images=False))
+    assert [m for m in _payloads(other_seed) if m[0] == "/learning"] != [m for m in reference if m[0] == "/learning"]
 
 
 def test_existing_log_needs_force(paper_run, tmp_path, capsys):

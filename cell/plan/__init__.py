@@ -5,7 +5,7 @@ No pybullet, no mcap: planning imports only the model and solvers.
 
 from .convex import ConvexOptions, plan_convex
 from .nlp import NLPOptions, OBJECTIVES, ThrowNLP
-from .phase_plane import PhasePlaneOptions
+from .phase_plane import PhasePlaneOptions, reset_caches
 from .windows import YdotWindows, ydot_windows
 from .result import ConstraintReport, PlanResult, PlanStatus, Release, Samples, SolverStats, StartRecord, Trajectory
 from .planner import DEFAULT_METHOD, METHODS, Planner, plan
@@ -16,6 +16,7 @@ __all__ = [
     "ConvexOptions",
     "plan_convex",
     "PhasePlaneOptions",
+    "reset_caches",
     "YdotWindows",
     "ydot_windows",
     "NLPOptions",

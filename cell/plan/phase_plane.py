@@ -190,6 +190,17 @@ class _Compiled:
         assert self.problem.is_dcp(dpp=True)
 
 
+def reset_caches() -> None:
+    """Forget the compiled programs: the next solves start cold.
+
+    A re-solve through a warm program differs from a cold one in the last bits
+    (3e-16 s of release time), which a landing amplifies to ~10 µm; anything
+    that must give the same result whatever its process solved before (a run,
+    a compile, a sweep sample) calls this first.
+    """
+    _compiled.cache_clear()
+
+
 @lru_cache(maxsize=32)
 def _compiled(shapes, fixed_groups, time_bound, tie_break) -> _Compiled:
     return _Compiled(shapes, fixed_groups, time_bound, tie_break)

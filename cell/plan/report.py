@@ -18,7 +18,7 @@ def _num(value) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def plan_to_dict(result: PlanResult, model: ThrowModel) -> dict:
+def plan_to_dict(result: PlanResult, model: ThrowModel, wall_clock: bool = True) -> dict:
     """The JSON object of ``cell plan --json`` (see the README for its fields)."""
     x, y, phi, ydot = (float(v) for v in result.goal)
     rel = result.release
@@ -68,8 +68,9 @@ def plan_to_dict(result: PlanResult, model: ThrowModel) -> dict:
             "iterations": int(result.stats.iterations),
             "start_objectives": [_num(r.objective) for r in result.stats.records],
         },
-        "solve_time_s": result.stats.solve_time_s,
     }
+    if wall_clock:  # not in a run's log, whose payloads a seed reproduces byte for byte
+        out["solve_time_s"] = result.stats.solve_time_s
     if result.certificate is not None:
         out["certificate"] = {"upper_bound": _num(result.certificate.upper_bound), "gap": _num(result.certificate.gap)}
     if result.start_search is not None:

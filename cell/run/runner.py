@@ -18,6 +18,7 @@ from importlib import metadata as importlib_metadata
 from pathlib import Path
 
 from cell.log import McapLog
+from cell.plan import reset_caches
 from cell.task.errors import CellInputError
 
 from .emit import RunLogger
@@ -59,7 +60,7 @@ def run_job(job_path=None, out=None, options: RunOptions = RunOptions(), force: 
     from cell.task.report import goal_to_dict
 
     progress = progress or (lambda *a, **k: None)
-    _cold_planner()
+    reset_caches()  # a run never depends on what its process solved before
     wall0 = time.perf_counter()
     job = load_job(job_path or DEFAULT_JOB)
     t_load = time.perf_counter() - wall0
@@ -134,21 +135,6 @@ def summary_payload(result: RunResult) -> dict:
     """
     out = {k: v for k, v in result.to_dict().items() if k not in ("log", "wall_time_s", "timing_s")}
     return {**out, "interrupted": result.interrupted}
-
-
-def _cold_planner() -> None:
-    """Start from a cold planner, so a run never depends on what its process solved before.
-
-    The convex planner caches its compiled cvxpy programs; a re-solve through a
-    warm cache differs from a cold one in the last bits (3e-16 s of release time),
-    which a landing amplifies to ~10 µm. (cell.plan has no public reset: this reaches
-    for its cache, and says so.)
-    """
-    from cell.plan import phase_plane
-
-    compiled = getattr(phase_plane, "_compiled", None)
-    if compiled is not None and hasattr(compiled, "cache_clear"):
-        compiled.cache_clear()
 
 
 def _timing(t_load, t_compile, jr, logger, wall0) -> Timing:

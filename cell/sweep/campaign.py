@@ -19,6 +19,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cell.plan import reset_caches
 from cell.task.errors import CellInputError
 
 from .ranges import Range
@@ -84,6 +85,7 @@ def run_sweep(job_path, samples: int, ranges: tuple[Range, ...], *, results_path
         raise CellInputError(f"{path}: the results file exists (use --force to overwrite it)")
     workers = workers or min(2, os.cpu_count() or 1)
     progress("stage", text=f"compiling {job.name}")
+    reset_caches()  # the same goals whatever this process solved before
     compiled = compile_job(job)
     params = draw(ranges, samples, seed)
     progress("stage", text="starting Dask workers" if not scheduler else f"connecting to {scheduler}")

@@ -14,7 +14,7 @@ parameter                  default range   what it changes
 =========================  ==============  =============================================================
 part_mass_factor           0.90 – 1.10     the part's mass (on top of the layout's part_error)
 part_inertia_factor        0.85 – 1.15     the part's inertia about its CoM
-plate_friction             1.0 – 1.4       friction between the part and the arm's thin plate
+plate_friction_factor      0.85 – 1.15     friction between the part and the arm's thin plate
 stopper_friction           0.0 – 0.15      friction on the stoppers (the paper assumes none)
 stopper_height_offset_mm   −0.3 – +0.3     the plant's stopper height against the model's
 kp_factor, kd_factor       0.8 – 1.25      the joint's PD gains
@@ -22,8 +22,15 @@ joint_viscous_factor       0.5 – 2.0       the joint's viscous friction
 joint_coulomb_factor       0.5 – 1.5       the joint's Coulomb friction
 camera_noise_mm            0.05 – 0.3      marker noise (1 σ, per coordinate)
 camera_drop_probability    0.0 – 0.15      frames lost
-landing_friction           0.65 – 1.0      friction of the nests' liners
+landing_friction_factor    1.0 – 1.25      friction of the nests' liners (see below)
 =========================  ==============  =============================================================
+
+The liners' friction is drawn from the layout's value *up*: the layout states
+the friction its nests are designed for (a minimum the liner must meet), and
+below it a nest may not hold its part — in the paper cell the block in
+pallet_A (at 30° to the horizontal, its CoM outside the mouth) creeps out when
+the liner's friction is below about 0.77 (against 0.8 stated), a threshold
+``cell sweep --ranges`` with a wider range finds (see docs/sweep.md).
 """
 
 from __future__ import annotations
@@ -53,7 +60,7 @@ class Range:
 DEFAULT_RANGES: tuple[Range, ...] = (
     Range("part_mass_factor", 0.90, 1.10, "the part's mass"),
     Range("part_inertia_factor", 0.85, 1.15, "the part's inertia about its CoM"),
-    Range("plate_friction", 1.0, 1.4, "part–plate friction"),
+    Range("plate_friction_factor", 0.85, 1.15, "part–plate friction"),
     Range("stopper_friction", 0.0, 0.15, "part–stopper friction"),
     Range("stopper_height_offset_mm", -0.3, 0.3, "plant stopper height minus the model's"),
     Range("kp_factor", 0.8, 1.25, "joint P gain"),
@@ -62,7 +69,7 @@ DEFAULT_RANGES: tuple[Range, ...] = (
     Range("joint_coulomb_factor", 0.5, 1.5, "joint Coulomb friction"),
     Range("camera_noise_mm", 0.05, 0.3, "marker noise, 1 sigma"),
     Range("camera_drop_probability", 0.0, 0.15, "frames lost"),
-    Range("landing_friction", 0.65, 1.0, "nest liner friction"),
+    Range("landing_friction_factor", 1.0, 1.25, "nest liner friction"),
 )
 PARAMETERS = {r.name: r for r in DEFAULT_RANGES}
 
@@ -82,7 +89,7 @@ def perturbed(spec: PlantSpec, contact: dict, values: dict[str, float]) -> tuple
     part_error = rep(spec.part_error, mass_factor=get("part_mass_factor", spec.part_error.mass_factor, "factor"),
                      inertia_factor=get("part_inertia_factor", spec.part_error.inertia_factor, "factor"))
     c = spec.contact
-    contact_arm = rep(c, plate_friction=get("plate_friction", c.plate_friction),
+    contact_arm = rep(c, plate_friction=get("plate_friction_factor", c.plate_friction, "factor"),
                       stopper_friction=get("stopper_friction", c.stopper_friction))
     offset = v["stopper_height_offset_mm"]
     arm = spec.arm if offset is None else rep(spec.arm, stopper_height=max(spec.arm.stopper_height + offset * 1e-3, 1e-4))
@@ -94,8 +101,8 @@ def perturbed(spec: PlantSpec, contact: dict, values: dict[str, float]) -> tuple
                  drop_probability=get("camera_drop_probability", spec.camera.drop_probability))
     out = rep(spec, part_error=part_error, contact=contact_arm, arm=arm, tracking=tracking, friction=friction, camera=camera)
     landing = dict(contact)
-    if v["landing_friction"] is not None:
-        landing["friction"] = v["landing_friction"]
+    if v["landing_friction_factor"] is not None:
+        landing["friction"] = contact["friction"] * v["landing_friction_factor"]
     return out, landing
 
 

@@ -60,7 +60,7 @@ def load_ranges(path=None) -> tuple[Range, ...]:
     for r in out:
         if r.name.endswith("_factor") and r.low <= 0:
             raise CellInputError(f"{path}: ranges.{r.name}: a factor must stay above 0 (got low {r.low:g})")
-        if (r.name.endswith("friction") or r.name.startswith("camera")) and r.low < 0:
+        if (r.name == "stopper_friction" or r.name.startswith("camera")) and r.low < 0:
             raise CellInputError(f"{path}: ranges.{r.name}: must not be negative (got low {r.low:g})")
         if r.name == "camera_drop_probability" and r.high >= 1:
             raise CellInputError(f"{path}: ranges.{r.name}: must be below 1 (got high {r.high:g})")

@@ -34,14 +34,14 @@ def run_sample(index: int, params: dict, seed: int, job, compiled, max_trials: i
     """Sample ``index``: ``job`` (loaded) with ``compiled`` goals on the plant changed by ``params``; a JSON-ready dict."""
     from cell.run import RunOptions
     from cell.run.orchestrate import JobRun
-    from cell.run.runner import _cold_planner
+    from cell.plan import reset_caches
     from cell.task.load import plant_spec
 
     wall = time.perf_counter()
     run_seed = sample_seed(seed, index)
     out = {"index": index, "seed": run_seed, "params": params}
     try:
-        _cold_planner()  # a sample's result must not depend on which samples its worker ran before
+        reset_caches()  # a sample's result must not depend on which samples its worker ran before
         options = RunOptions(seed=run_seed, images=False, max_trials=max_trials)
         probe = JobRun(job, compiled, NullLogger(), options)
         spec, contact = perturbed(probe.spec, probe.contact, params)
@@ -68,7 +68,7 @@ _NUMBER = re.compile(r"[-+−]?\d+(?:\.\d+)?(?:e[-+]?\d+)?\s*(?:mm/s|m/s|mm|ms|r
 
 def failure_kind(reason: str) -> str:
     """A reason with its numbers and throw numbers taken out, so the same failure counts as one kind."""
-    text = re.sub(r"#\d+\s*", "", reason)
+    text = re.sub(r"#\d+", "#n", reason)
     text = re.sub(r"\([^()]*\)", "", text)  # details in brackets
     text = _NUMBER.sub("…", text)
     return re.sub(r"\s+", " ", text).strip(" :;,")[:100]
