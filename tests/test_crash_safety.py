@@ -38,6 +38,18 @@ def test_a_signal_inside_a_write_waits_for_its_end(tmp_path):
     assert [m.message for m in iter_log(tmp_path / "w.mcap")] == [{"i": 0}]
 
 
+def test_what_was_written_reaches_the_disk_within_the_flush_interval(tmp_path):
+    """The bound on a SIGKILL's loss: a message written and then nothing more is on disk one interval later."""
+    path = tmp_path / "idle.mcap"
+    log = McapLog(path, flush_interval_s=0.2)
+    log.write_json("/arm/state", "cell.ArmState", {"i": 0}, 0)
+    assert list(iter_log(path)) == []  # still in the open chunk
+    time.sleep(0.6)  # the run computes without writing: the flusher writes it out all the same
+    assert [m.message for m in iter_log(path)] == [{"i": 0}] and not is_finished(path)
+    log.close()
+    assert is_finished(path) and read_summary(path).statistics.message_count == 1
+
+
 def _kill_once(out: Path, sig: int, delay_s: float) -> tuple[int, str]:
     proc = subprocess.Popen([sys.executable, "-m", "cell.cli", "run", JOB, "-o", str(out), "--no-images"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, encoding="utf-8", errors="replace")

@@ -59,7 +59,7 @@ def test_never_overwrites_without_force(tmp_path):
 
 def test_a_writer_that_dies_leaves_what_it_flushed(tmp_path):
     path = tmp_path / "d.mcap"
-    log = McapLog(path)
+    log = McapLog(path, flush_interval_s=3600)  # no background flush during the test: only the explicit one
     for i in range(50):
         log.write_json("/arm/state", "cell.ArmState", {"i": i}, i)
     log.flush()

@@ -6,10 +6,11 @@ JSON channels carry a JSON Schema (encoding ``jsonschema``) named after the
 payload (``cell.ArmState``). Times are nanoseconds on the run's one simulated
 clock; each channel's timestamps must not go backwards (checked here).
 
-Safe against failure: chunks are flushed to disk at most every
-``flush_interval_s`` of wall time, and :meth:`McapLog.close` (called by the
-context manager, so on any error and on Ctrl-C) finishes the file with its
-summary. A file that already exists is refused unless ``force``.
+Safe against failure: a background thread flushes what was written to disk
+every ``flush_interval_s`` of wall time (1 s) — whether or not the run writes
+again — and :meth:`McapLog.close` (called by the context manager, so on any
+error and on Ctrl-C) finishes the file with its summary. A file that already
+exists is refused unless ``force``.
 
 Signals: a SIGINT or SIGTERM that arrives while a record is being written
 would leave the writer's chunk half built, and the finished file unreadable.
@@ -26,7 +27,6 @@ import json
 import os
 import signal
 import threading
-import time
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -120,9 +120,27 @@ class McapLog:
         self._last: dict[str, int] = {}
         self._sequence: dict[str, int] = {}
         self._flush_interval = flush_interval_s
-        self._last_flush = time.perf_counter()
+        self._lock = threading.RLock()  # the writer is not thread-safe: the flusher and the run take turns
+        self._dirty = False  # written since the last flush
         self.messages = 0
         self.closed = False
+        self._stop = threading.Event()
+        self._flusher = threading.Thread(target=self._flush_every_interval, name="mcap-flush", daemon=True)
+        self._flusher.start()
+
+    @contextmanager
+    def _writing(self):
+        """One write: whole (no signal cuts it) and alone (the flusher waits)."""
+        with _record(), self._lock:
+            yield
+
+    def _flush_every_interval(self) -> None:
+        while not self._stop.wait(self._flush_interval):
+            with self._lock:
+                if self.closed:
+                    return
+                if self._dirty:
+                    self._flush()
 
     # ------------------------------------------------------------------ channels
     def _channel(self, topic: str, schema_name: str, encoding: str, data_fn, message_encoding: str) -> int:
@@ -139,7 +157,7 @@ class McapLog:
         self._channels[topic] = (cid, schema_name)
         return cid
 
-    def _add(self, topic: str, channel: int, t_ns: int, data: bytes) -> None:  # callers hold _record()
+    def _add(self, topic: str, channel: int, t_ns: int, data: bytes) -> None:  # callers hold _writing()
         t_ns = int(t_ns)
         if t_ns < 0:
             raise ValueError(f"{topic}: negative time {t_ns} ns")
@@ -150,15 +168,13 @@ class McapLog:
         self._sequence[topic] = seq + 1
         self._writer.add_message(channel_id=channel, log_time=t_ns, publish_time=t_ns, data=data, sequence=seq)
         self.messages += 1
-        now = time.perf_counter()
-        if now - self._last_flush > self._flush_interval:
-            self.flush()
+        self._dirty = True
 
     def write_proto(self, topic: str, message, t_ns: int) -> None:
         """A protobuf message (a ``foxglove.*`` class) on ``topic`` at ``t_ns``."""
         cls = type(message)
         data = message.SerializeToString()
-        with _record():
+        with self._writing():
             channel = self._channel(topic, cls.DESCRIPTOR.full_name, "protobuf", lambda: _descriptor_set(cls), "protobuf")
             self._add(topic, channel, t_ns, data)
 
@@ -166,37 +182,41 @@ class McapLog:
         """A JSON object on ``topic`` at ``t_ns``; ``schema_name`` is a key of :data:`JSON_SCHEMAS`."""
         schema = JSON_SCHEMAS[schema_name]
         data = json.dumps(payload, allow_nan=False, ensure_ascii=False).encode()
-        with _record():
+        with self._writing():
             channel = self._channel(topic, schema_name, "jsonschema",
                                     lambda: json.dumps(schema, allow_nan=False).encode(), "json")
             self._add(topic, channel, t_ns, data)
 
     # ------------------------------------------------------------------ the rest
     def attach(self, name: str, data: bytes, media_type: str = "text/plain", t_ns: int = 0) -> None:
-        with _record():
+        with self._writing():
             self._writer.add_attachment(create_time=int(t_ns), log_time=int(t_ns), name=name, media_type=media_type, data=data)
 
     def metadata(self, name: str, values: dict) -> None:
         """A metadata record: string keys and string values only."""
-        with _record():
+        with self._writing():
             self._writer.add_metadata(name, {str(k): str(v) for k, v in values.items()})
 
     def flush(self) -> None:
         """Write the open chunk to disk (a run that dies after this leaves these messages readable)."""
-        with _record():
-            self._writer.flush()
-            try:
-                os.fsync(self._stream.fileno())
-            except OSError:
-                pass
-            self._last_flush = time.perf_counter()
+        with self._writing():
+            self._flush()
+
+    def _flush(self) -> None:  # callers hold the lock
+        self._writer.flush()
+        try:
+            os.fsync(self._stream.fileno())
+        except OSError:
+            pass
+        self._dirty = False
 
     def close(self) -> None:
         """Finish the file (summary, indexes, footer); safe to call twice."""
-        if self.closed:
-            return
-        self.closed = True
-        with _record():
+        self._stop.set()
+        with self._writing():
+            if self.closed:
+                return
+            self.closed = True
             try:
                 self._writer.finish()
             finally:
