@@ -35,7 +35,8 @@ plant:
                                 # rises past the 2 mm edge: its spin drops by 2-6 rad/s and the paper's goal is out of reach
     thickness_mm: 3
   release: {brake_fraction: 1.0}   # from the planned release instant the arm brakes at its torque limit until it stops
-  camera: {rate_hz: 1000, noise_mm: 0.1, drop_probability: 0.05, window_start_ms: 10, window_end_ms: null}   # null: up to the planned flight time
+  camera: {rate_hz: 1000, noise_mm: 0.1, drop_probability: 0.05, window_start_ms: 10, window_end_ms: null,   # null: up to the planned flight time
+           outlier_probability: 0, outlier_mm: 20}   # gross marker errors (e.g. 0.1: the robust fit rejects them); 0 keeps seeded runs as they were
 
 # ---- the rest of the cell, in the throwing plane: x right, y up, origin at the pivot, angles counter-clockwise.
 # The arm's plate sweeps a disc of radius 310 mm: nothing may stand in it.

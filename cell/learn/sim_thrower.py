@@ -18,9 +18,18 @@ from cell.plan import PlanResult
 from cell.sim.plant import Plant
 from cell.sim.throw import ThrowCommand
 
+from .issues import CAMERA_OUTLIERS, FLIGHT_DISTURBED, FRAMES_DROPPED, GRASP_LOST, Issue
 from .virtual_goal import Observation
 
 RECORD_MARGIN_S = 0.005  # simulate a little past the last instant anyone looks at
+# Frames lost beyond this share of the window are reported (the default camera loses 5 %).
+DROPPED_SHARE_REPORTED = 0.2
+# Outliers beyond this share of the markers are reported: a marker or two at the edge of a contact
+# is no camera fault (the counts are in every trial's camera summary and on /camera/fit regardless).
+OUTLIER_SHARE_REPORTED = 0.005
+# Frames that stop fitting a free flight this close to the planned flight time are the part arriving: its
+# goal lies inside the nest (or on its mate), so it touches the target a few ms before it gets there.
+ARRIVAL_S = 0.02
 
 
 def command_from_plan(plan: PlanResult, model: ThrowModel, record_after_release: float) -> ThrowCommand:
@@ -79,14 +88,10 @@ class SimThrower:
                 "spin_change_rad_s": _num(sep.spin_change),
                 "stopper_contact_end_s": _num(sep.stopper_end),
             },
-            "camera": {
-                "frames": fit.n_frames,
-                "dropped": frames.dropped,
-                "residual_m": _num(fit.residual_rms),
-                "gravity_fit_mps2": _num(fit.gravity),
-            },
-            "sim_wall_time_s": record.wall_time_s,
+            "camera": camera_summary(frames, fit),
         }
+        issues = trial_issues(record, frames, fit)
+        details["issues"] = [i.to_dict() for i in issues]
         return Observation(
             ok=fit.ok,
             measured=measured,
@@ -95,7 +100,39 @@ class SimThrower:
             grasp=record.grasp.state,
             reason=fit.reason,
             details=MappingProxyType(details),
+            issues=issues,
         )
+
+
+def camera_summary(frames, fit) -> dict:
+    """What the camera saw of one throw and how the fit took it (JSON-ready)."""
+    return {
+        "frames": fit.n_frames,
+        "dropped": frames.dropped,
+        "markers": fit.markers,
+        "outliers": fit.outliers,
+        "disturbed_frames": fit.disturbed_frames,
+        "noise_m": _num(fit.noise),
+        "residual_m": _num(fit.residual_rms),
+        "gravity_fit_mps2": _num(fit.gravity),
+    }
+
+
+def trial_issues(record, frames, fit) -> tuple[Issue, ...]:
+    """What went wrong in one throw as the plant and its camera show it: the grasp, lost frames, outliers, contacts."""
+    issues = []
+    if record.grasp.state != "held":
+        issues.append(Issue(GRASP_LOST, f"{record.grasp.state}: {record.grasp.detail}"))
+    window = frames.t.size + frames.dropped
+    if window and frames.dropped > DROPPED_SHARE_REPORTED * window:
+        issues.append(Issue(FRAMES_DROPPED, f"{frames.dropped} of {window} frames lost"))
+    if fit.outliers > OUTLIER_SHARE_REPORTED * fit.markers:
+        issues.append(Issue(CAMERA_OUTLIERS, f"{fit.outliers} of {fit.markers} marker positions rejected as gross errors "
+                                             f"by the robust fit"))
+    if fit.disturbed_frames and not fit.disturbed_from >= fit.flight_time - ARRIVAL_S:
+        issues.append(Issue(FLIGHT_DISTURBED, f"{fit.disturbed_frames} frames from {fit.disturbed_from:.3f} s after release "
+                                              f"do not fit a free flight (the part touched something?): left out of the fit"))
+    return tuple(issues)
 
 
 def _num(x: float) -> float | None:

@@ -13,6 +13,12 @@ _STR = {"type": "string"}
 _INT = {"type": "integer"}
 _Z = {"type": ["object", "null"], "properties": {k: _NUM for k in ("x", "y", "phi", "ydot")}}
 _ERR = {"type": ["object", "null"], "properties": {k: _NUM for k in ("position_mm", "phi_deg", "ydot_mps")}}
+# what went wrong in a trial (cell.learn.issues): kind names it (planner_error, grasp_lost, ...), detail says what was seen
+_ISSUES = {"type": "array", "items": {"type": "object", "properties": {"kind": _STR, "detail": _STR},
+                                      "required": ["kind", "detail"]}}
+_FAULTS = {"type": "array", "items": {"type": "object", "properties": {
+    "order": _INT, "part": _STR, "kind": _STR, "trial": {"type": ["integer", "null"]}, "detail": _STR},
+    "required": ["kind", "trial", "detail"]}}
 
 
 def _obj(title: str, description: str, properties: dict, required=None) -> dict:
@@ -45,20 +51,29 @@ JSON_SCHEMAS: dict[str, dict] = {
         {**_THROW, "virtual_goal": _Z, "plan": {"type": "object"}},
     ),
     "cell.CameraFrame": _obj(
-        "cell.CameraFrame", "One camera frame: marker positions in the throwing plane [m], noisy.",
-        {**_THROW, "t_after_release": _NUM, "points": {"type": "array", "items": {"type": "array", "items": _NUM}}},
+        "cell.CameraFrame", "One camera frame: marker positions in the throwing plane [m], noisy; outliers: the indices "
+        "of the markers the robust fit rejected as gross errors.",
+        {**_THROW, "t_after_release": _NUM, "points": {"type": "array", "items": {"type": "array", "items": _NUM}},
+         "outliers": {"type": "array", "items": _INT}},
     ),
     "cell.CameraFit": _obj(
-        "cell.CameraFit", "The least-squares ballistic fit of a throw and the measured goal state.",
+        "cell.CameraFit", "The robust ballistic fit of a throw (Huber, gross errors rejected, least squares on the rest) "
+        "and the measured goal state; markers seen, outliers rejected, frames rejected whole where the flight was not "
+        "free (a contact), the marker noise σ [m] from the inliers.",
         {**_THROW, "ok": {"type": "boolean"}, "reason": _STR, "frames": _INT, "dropped": _INT, "measured": _Z,
          "measured_std": _Z, "true": _Z, "coef_x": {"type": "array"}, "coef_y": {"type": "array"},
-         "coef_phi": {"type": "array"}, "gravity_fit": _NUM_NULL, "residual_m": _NUM_NULL},
+         "coef_phi": {"type": "array"}, "gravity_fit": _NUM_NULL, "residual_m": _NUM_NULL, "markers": _INT,
+         "outliers": _INT, "disturbed_frames": _INT, "noise_m": _NUM_NULL},
     ),
     "cell.LearningTrial": _obj(
-        "cell.LearningTrial", "One learning trial (eqs 26-27): the virtual goal, measured and true state, errors.",
+        "cell.LearningTrial", "One learning trial (eqs 26-27): the virtual goal, measured and true state, errors; "
+        "the camera's counts and what went wrong (issues). A trial whose plan failed has no measurement.",
         {**_THROW, "trial": _INT, "goal": _Z, "virtual_goal": _Z, "measured": _Z, "true": _Z,
          "error_measured": _ERR, "error_true": _ERR, "grasp": {"type": ["string", "null"]}, "plan_status": _STR,
-         "note": _STR, "on_target": {"type": "boolean"}},
+         "plan_reason": {"type": ["string", "null"]}, "note": _STR, "on_target": {"type": "boolean"},
+         "camera": {"type": ["object", "null"],
+                    "properties": {k: _INT for k in ("frames", "dropped", "markers", "outliers", "disturbed_frames")}},
+         "issues": _ISSUES},
     ),
     "cell.CompiledGoal": _obj(
         "cell.CompiledGoal", "A compiled throw goal (the `cell compile --json` goal): ẏ windows and why this ẏ.",
@@ -80,6 +95,6 @@ JSON_SCHEMAS: dict[str, dict] = {
         "cell.RunSummary", "The run's result: the `cell run --json` object without the wall clock and the log's path "
         "(those are in the file's metadata), so runs of one job and seed log the same payloads.",
         {"job": _STR, "parts": {"type": "array"}, "success": {"type": "boolean"}, "capture": _STR,
-         "seed": {"type": "integer"}, "interrupted": {"type": "boolean"}},
+         "seed": {"type": "integer"}, "interrupted": {"type": "boolean"}, "faults": _FAULTS},
     ),
 }

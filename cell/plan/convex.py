@@ -10,6 +10,11 @@ For each release that reaches the goal:
    exactly), and polish with the SQP started there;
 4. verify the B-spline on the dense grid like every other plan, and compare
    its smallest margin with the release-instant bound (:mod:`.certificate`).
+
+A wall-clock budget (``ConvexOptions.time_limit_s``) is checked before every
+solve (each phase-plane program and each polish): once it has run out the
+plan is a ``solver_failed`` result whose reason names the limit
+(:func:`timed_out`). A single solve is not interrupted.
 """
 
 from __future__ import annotations
@@ -29,6 +34,44 @@ from .result import Optimality, PlanResult, PlanStatus, SolverStats, StartRecord
 from .sqp import SQPOptions, plan_result, release_reproduces_goal, solve_from
 
 MIN_SWEEP = 0.02  # rad: the shortest motion from θ_0 to θ_t the search considers
+TIME_LIMIT_REASON = "planning time limit"  # how every timed-out plan's reason begins
+
+
+class PlanTimeout(Exception):
+    """The wall-clock budget ran out between two solves (caught by :func:`plan_convex`)."""
+
+
+@dataclass(frozen=True)
+class Deadline:
+    """When planning must stop, on ``time.perf_counter()`` (None: never); checked before each solve."""
+
+    at: float | None = None
+
+    @classmethod
+    def after(cls, seconds: float | None) -> Deadline:
+        return cls(None if seconds is None else time.perf_counter() + seconds)
+
+    def expired(self) -> bool:
+        return self.at is not None and time.perf_counter() >= self.at
+
+    def check(self) -> None:
+        if self.expired():
+            raise PlanTimeout
+
+
+NO_DEADLINE = Deadline()
+
+
+def timed_out_result(goal, limit_s: float, elapsed_s: float = 0.0, method: str = "convex") -> PlanResult:
+    """The plan of a goal whose budget of ``limit_s`` ran out (its reason holds the limit, never the time taken)."""
+    return PlanResult(PlanStatus.SOLVER_FAILED, method, "maxmin", float("nan"), np.asarray(goal, float),
+                      reason=f"{TIME_LIMIT_REASON} of {limit_s:g} s reached before a plan was found",
+                      stats=SolverStats("clarabel", solve_time_s=elapsed_s))
+
+
+def timed_out(result: PlanResult) -> bool:
+    """Whether ``result`` is a plan that ran out of its time budget."""
+    return result.status is PlanStatus.SOLVER_FAILED and (result.reason or "").startswith(TIME_LIMIT_REASON)
 
 
 @dataclass(frozen=True)
@@ -55,6 +98,8 @@ class ConvexOptions:
     # in turn until one comes within polish_tol of the phase-plane optimum.
     spline_segments: tuple[int, ...] = (10, 20)
     polish_tol: float = 1e-3
+    # Wall-clock budget of one plan [s] (None: none), checked before every solve.
+    time_limit_s: float | None = None
 
     @property
     def nlp(self) -> NLPOptions:
@@ -80,7 +125,7 @@ def _coarse(options: ConvexOptions) -> PhasePlaneOptions:
 
 
 def search_start_angle(model: ThrowModel, release_u, options: ConvexOptions = ConvexOptions(), final: bool = True,
-                       cons=None, grid_size: int | None = None) -> StartAngleSearch:
+                       cons=None, grid_size: int | None = None, deadline: Deadline = NO_DEADLINE) -> StartAngleSearch:
     """The start angle of a monotone motion (θ̇ ≥ 0) that maximises the phase-plane objective.
 
     A coarse grid of θ_0, then Brent's bounded search around the best. With
@@ -95,6 +140,7 @@ def search_start_angle(model: ThrowModel, release_u, options: ConvexOptions = Co
 
     def value(theta0: float) -> float:
         if theta0 not in seen:
+            deadline.check()
             seen[theta0] = solve_phase_plane(model, release_u, theta0, coarse, cons)
         return seen[theta0].objective
 
@@ -113,6 +159,8 @@ def search_start_angle(model: ThrowModel, release_u, options: ConvexOptions = Co
             )
             if -res.fun >= values[i]:
                 theta0 = float(res.x)
+    if final:
+        deadline.check()
     solution = solve_phase_plane(model, release_u, theta0, options.phase_plane, cons) if final else None
     if solution is None:
         value(theta0)
@@ -123,7 +171,7 @@ def search_start_angle(model: ThrowModel, release_u, options: ConvexOptions = Co
 
 
 def search_windup(model: ThrowModel, release_u, options: ConvexOptions = ConvexOptions(), final: bool = True,
-                  cons=None) -> StartAngleSearch:
+                  cons=None, deadline: Deadline = NO_DEADLINE) -> StartAngleSearch:
     """The best wind-up: rest at θ_0, swing back to θ_turn < θ_0, then forward to the release.
 
     A coarse grid over (θ_turn, θ_0), then Nelder–Mead from the best point.
@@ -142,6 +190,7 @@ def search_windup(model: ThrowModel, release_u, options: ConvexOptions = ConvexO
         start = float(np.clip(x[1], turn + MIN_SWEEP, arm.theta_max - 1e-3))
         key = (turn, start)
         if key not in seen:
+            deadline.check()
             seen[key] = solve_phase_plane(model, release_u, start, coarse, cons, theta_turn=turn)
         return seen[key].objective
 
@@ -160,12 +209,15 @@ def search_windup(model: ThrowModel, release_u, options: ConvexOptions = ConvexO
              options={"maxfev": options.windup_maxfev, "xatol": options.search_xtol, "fatol": 1e-7})
     key = max(seen, key=lambda k: seen[k].objective)  # every point Nelder–Mead tried is in ``seen``
     turn, start = key
+    if final:
+        deadline.check()
     solution = (solve_phase_plane(model, release_u, start, options.phase_plane, cons, theta_turn=turn)
                 if final else seen[key])
     return StartAngleSearch(start, turn, solution, (), (), len(seen) + int(final))
 
 
-def best_motion(model: ThrowModel, release_u, options: ConvexOptions = ConvexOptions(), final: bool = True):
+def best_motion(model: ThrowModel, release_u, options: ConvexOptions = ConvexOptions(), final: bool = True,
+                deadline: Deadline = NO_DEADLINE):
     """The monotone optimum, or a wind-up when the monotone motion is not certified optimal.
 
     Returns (search, certificate). A wind-up is searched only when the
@@ -175,10 +227,10 @@ def best_motion(model: ThrowModel, release_u, options: ConvexOptions = ConvexOpt
     """
     cons = throw_constraints(model, float(release_u[2]))
     cert = release_bound(cons, float(release_u[0]), float(release_u[1]))
-    mono = search_start_angle(model, release_u, options, final, cons)
+    mono = search_start_angle(model, release_u, options, final, cons, deadline=deadline)
     if cert.upper_bound - mono.solution.smallest <= options.certified_gap:
         return mono, cert
-    fine = search_start_angle(model, release_u, options, final, cons, grid_size=options.search_grid_fine)
+    fine = search_start_angle(model, release_u, options, final, cons, grid_size=options.search_grid_fine, deadline=deadline)
     if fine.solution.objective > mono.solution.objective:
         fine = replace(fine, solves=fine.solves + mono.solves)
         mono = fine
@@ -186,7 +238,7 @@ def best_motion(model: ThrowModel, release_u, options: ConvexOptions = ConvexOpt
         mono = replace(mono, solves=fine.solves + mono.solves)
     if not options.windup or cert.upper_bound - mono.solution.smallest <= options.certified_gap:
         return mono, cert
-    wind = search_windup(model, release_u, options, final, cons)
+    wind = search_windup(model, release_u, options, final, cons, deadline=deadline)
     if wind is not None and wind.solution.objective > mono.solution.objective + 1e-9:
         wind = StartAngleSearch(wind.theta0, wind.theta_turn, wind.solution, mono.theta, mono.objective,
                                 mono.solves + wind.solves)
@@ -220,9 +272,19 @@ def phase_plane_trajectory(sol: PhasePlaneSolution, n_segments: int, dt_bounds: 
 
 
 def plan_convex(model: ThrowModel, goal, options: ConvexOptions = ConvexOptions()) -> PlanResult:
-    """Plan a throw to goal z = (x [m], y [m], φ [rad], ẏ [m/s]) with the phase-plane program."""
+    """Plan a throw to goal z = (x [m], y [m], φ [rad], ẏ [m/s]) with the phase-plane program.
+
+    With ``options.time_limit_s`` the plan stops at the first solve after the budget has run out.
+    """
     t_start = time.perf_counter()
     goal = np.asarray(goal, float)
+    try:
+        return _plan_convex(model, goal, options, Deadline.after(options.time_limit_s), t_start)
+    except PlanTimeout:
+        return timed_out_result(goal, options.time_limit_s, time.perf_counter() - t_start)
+
+
+def _plan_convex(model: ThrowModel, goal: np.ndarray, options: ConvexOptions, deadline: Deadline, t_start: float) -> PlanResult:
     roots = model.releases(goal)
     usable = [r for r in roots if r.feasible]
     if not usable:
@@ -234,7 +296,7 @@ def plan_convex(model: ThrowModel, goal, options: ConvexOptions = ConvexOptions(
     records = []
     solves = 0
     for root in usable:
-        search, cert = best_motion(model, root.u, options)
+        search, cert = best_motion(model, root.u, options, deadline=deadline)
         solves += search.solves
         if best is None or search.solution.objective > best[1].solution.objective:
             best = (root, search, cert)
@@ -254,6 +316,9 @@ def plan_convex(model: ThrowModel, goal, options: ConvexOptions = ConvexOptions(
     windup = search.theta_turn is not None
     for n_segments in options.spline_segments[-1:] if windup else options.spline_segments:
         # the paper's 10 segments follow a monotone motion; a wind-up needs more
+        if feasible and deadline.expired():
+            break  # out of time, but with a feasible trajectory in hand
+        deadline.check()
         candidate, ok = _track(model, goal, root.u, pp, n_segments, options)
         if sol is None or (ok and (not feasible or candidate.objective > sol.objective)):
             sol, feasible = candidate, ok

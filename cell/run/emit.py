@@ -117,14 +117,16 @@ class RunLogger:
         ns = lambda t: t0 + int(round(float(t) * 1e9))  # noqa: E731 (plant clock → run clock)
         who = {"part": part.name, "order": order, "throw": label}
         self._scene_for_throw(order, part, record, plan, model, t0)
-        self.log.write_json("/plan", "cell.Plan", {**who, "virtual_goal": _z(virtual_goal), "plan": plan_to_dict(plan, model)}, t0)
+        self.log.write_json("/plan", "cell.Plan", {**who, "virtual_goal": _z(virtual_goal), "plan": plan_to_dict(plan, model, wall_clock=False)}, t0)
         self._arm(who, record, command, ns)
         self._grasp(who, record, command, model, ns)
         self._frames(order, record, ns)
         if frames_seen is not None:
-            for t_after, pts in zip(frames_seen.t, frames_seen.points):
+            rejected = fit.rejected if fit is not None and fit.rejected is not None else ()
+            for i, (t_after, pts) in enumerate(zip(frames_seen.t, frames_seen.points)):
+                outliers = np.flatnonzero(rejected[i]).tolist() if len(rejected) else []  # markers the fit rejected
                 self.log.write_json("/camera/markers", "cell.CameraFrame",
-                                    {**who, "t_after_release": float(t_after), "points": pts.tolist()},
+                                    {**who, "t_after_release": float(t_after), "points": pts.tolist(), "outliers": outliers},
                                     ns(record.release_time + t_after))
         t_fit = record.release_time + plan.release.flight_time
         if fit is not None:
@@ -136,6 +138,14 @@ class RunLogger:
         if self.images and self.renderer is not None:
             self._images(order, label, part, body, record, placed, ns)
         self.clock = ns(record.t[-1] + dt + GAP_S)
+
+    def failed_plan(self, *, order, label, part, model, plan, virtual_goal) -> None:
+        """A trial whose plan failed (nothing thrown): its plan, with the reason, at the current clock."""
+        who = {"part": part.name, "order": order, "throw": label}
+        w = time.perf_counter()
+        payload = {**who, "virtual_goal": _z(virtual_goal), "plan": plan_to_dict(plan, model, wall_clock=False)}
+        self.log.write_json("/plan", "cell.Plan", payload, self.clock)
+        self.wall_log += time.perf_counter() - w
 
     def _scene_for_throw(self, order, part, record, plan, model, t0) -> None:
         boxes = scene3d.arm_boxes(self.spec, record.placement)
@@ -213,7 +223,8 @@ class RunLogger:
             "measured": _z(fit.z), "measured_std": _z(fit.z_std), "true": _z(true_z),
             "coef_x": [_num(c) for c in fit.coef_x], "coef_y": [_num(c) for c in fit.coef_y],
             "coef_phi": [_num(c) for c in fit.coef_phi], "gravity_fit": _num(fit.gravity),
-            "residual_m": _num(fit.residual_rms)}, t_ns)
+            "residual_m": _num(fit.residual_rms), "markers": int(fit.markers), "outliers": int(fit.outliers),
+            "disturbed_frames": int(fit.disturbed_frames), "noise_m": _num(fit.noise)}, t_ns)
         if fit.ok and frames_seen is not None and frames_seen.t.size:
             t = np.linspace(float(frames_seen.t[0]), fit.flight_time, 40)
             pts = frames.plane_to_world(fit.pose_at(t)[:, :2])

@@ -14,7 +14,12 @@ For each compiled goal, in throwing order:
    rests as an obstacle for the throws after it; a part a later throw moves
    out of tolerance no longer counts as placed.
 
-Everything goes to the run's log (:mod:`cell.run.emit`) as it happens.
+Everything goes to the run's log (:mod:`cell.run.emit`) as it happens. What
+went wrong on the way — the planner raising or out of time, a virtual goal out
+of reach, frames lost, camera outliers, the grasp lost on the arm, learning
+that diverged — never stops the run: each is a warning on /events, part of its
+trial on /learning, and a fault of the part's outcome (``PartOutcome.faults``).
+Planner faults can be injected (``RunOptions.planner_faults``) to test that.
 """
 
 from __future__ import annotations
@@ -27,9 +32,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from cell.learn import LearnOptions, learn
+from cell.learn.faults import PlannerFault, with_faults
+from cell.learn.issues import GRASP_LOST, PLANNER_ERROR, PLANNER_TIMEOUT
 from cell.learn.report import error_dict, state_dict
 from cell.learn.sim_thrower import RECORD_MARGIN_S, SimThrower, command_from_plan
-from cell.plan import plan as plan_goal
+from cell.plan.convex import TIME_LIMIT_REASON
+from cell.plan.planner import ERROR_REASON
+from cell.plan.planner import plan as plan_goal
 from cell.sim.cell_world import CellContents, cell_plant
 from cell.sim.landing import run_production
 from cell.task.compile import CompiledJob, ThrowGoal
@@ -44,11 +53,18 @@ IDEAL_SETTLE_S = 0.1  # an ideal capture holds the part at first touch: a short 
 
 @dataclass(frozen=True)
 class RunOptions:
-    """How to run a job. ``images`` None: on for jobs of at most ``IMAGE_GOALS`` throws."""
+    """How to run a job. ``images`` None: on for jobs of at most ``IMAGE_GOALS`` throws.
+
+    ``plan_time_limit_s``: the wall-clock budget of each plan while learning (None: none); far above
+    the ~0.1–1 s a plan takes, so that only a planner that hangs between its solves meets it.
+    ``planner_faults``: planner failures to inject while learning (tests; see :mod:`cell.learn.faults`).
+    """
 
     seed: int = 0
     images: bool | None = None
     max_trials: int = 10
+    plan_time_limit_s: float | None = 30.0
+    planner_faults: tuple[PlannerFault, ...] = ()
 
 
 IMAGE_GOALS = 12
@@ -128,11 +144,11 @@ class JobRun:
             try:
                 if compiled is not None and np.array_equal(np.asarray(z, float), target):
                     return compiled  # the compiler planned this very goal
-                return plan_goal(model, z, seed=self.options.seed)
+                return plan_goal(model, z, seed=self.options.seed, time_limit_s=self.options.plan_time_limit_s)
             finally:
                 self.wall_plan += time.perf_counter() - w
 
-        return planner
+        return with_faults(planner, self.options.planner_faults, goal.order)
 
     def throw_goal(self, goal: ThrowGoal) -> PartOutcome:
         log = self.logger
@@ -141,7 +157,9 @@ class JobRun:
         log.event("info", "throw", f"#{goal.order} {goal.part} → {target_name or 'no target'}: start")
         if not goal.feasible:
             log.event("error", "verdict", f"#{goal.order} {goal.part}: no throw ({goal.reason})")
-            return PartOutcome(**base, success=False, trials=0, reason=f"no throw: {goal.reason}")
+            faults = _compile_faults(goal.reason)
+            return PartOutcome(**base, success=False, trials=0, reason=f"no throw: {goal.reason}",
+                               details={"faults": faults}, faults=tuple(faults))
         if self.job.data.sort is None and target_nominal is None:
             why = f"its target {target_name} was not placed"
             log.event("error", "verdict", f"#{goal.order} {goal.part}: {why}")
@@ -155,34 +173,45 @@ class JobRun:
             thrower = SimThrower(plant, model, seed=self.options.seed * 100003 + goal.order)
             run = learn(model, z_goal, thrower, self._planner(goal), LearnOptions(max_trials=self.options.max_trials))
             self._log_trials(goal, part, body, model, plant, thrower, run)
+            faults = _learning_faults(run)
             best = _production_trial(run)
             if best is None:
                 log.event("error", "verdict", f"#{goal.order} {goal.part}: nothing to throw ({run.reason})")
-                return PartOutcome(**base, success=False, trials=len(run.trials), reason=f"learning failed: {run.reason}")
+                return PartOutcome(**base, success=False, trials=len(run.trials), reason=f"learning failed: {run.reason}",
+                                   details={"learning": run.reason, "learned": False, "faults": faults,
+                                            "camera": _camera_totals(run)}, faults=tuple(faults))
             if not run.converged:
-                log.event("warning", "learning", f"#{goal.order} {goal.part}: {run.reason}; throwing trial {best.index}'s plan")
-            return self._production(goal, part, body, model, plant, best, run, base, targets, target_nominal)
+                log.event("warning", "learning", f"#{goal.order} {goal.part}: {run.reason}; throwing trial {best.index}'s plan"
+                                                 + ("" if best.clean else " (its grasp was lost: no trial kept it)"))
+            return self._production(goal, part, body, model, plant, best, run, base, targets, target_nominal, faults)
         finally:
             plant.close()
 
     def _log_trials(self, goal, part, body, model, plant, thrower, run) -> None:
+        """Every trial in order: its throw (or its failed plan), its /learning record, a warning per issue."""
         placed = [(p.part, p.pose) for p in self.placed]
-        for trial, record in zip((t for t in run.trials if t.observation is not None), thrower.records):
-            self.wall_sim += record.wall_time_s
-            t_f = trial.plan.release.flight_time
-            rng = np.random.default_rng([thrower.seed, trial.index])  # the stream SimThrower measured it with
-            frames_seen, fit = plant.measure(record, t_f, rng)
-            command = command_from_plan(trial.plan, model, t_f + RECORD_MARGIN_S)
-            self.logger.throw(order=goal.order, label=f"trial {trial.index}", part=part, body=body, model=model,
-                              plan=trial.plan, command=command, record=record, frames_seen=frames_seen, fit=fit,
-                              true_z=trial.observation.true, virtual_goal=trial.virtual_goal, placed=placed)
+        records = iter(thrower.records)  # one per trial that threw
+        for trial in run.trials:
+            label = f"trial {trial.index}"
+            if trial.observation is None:  # the plan failed: nothing was thrown
+                self.logger.failed_plan(order=goal.order, label=label, part=part, model=model, plan=trial.plan,
+                                        virtual_goal=trial.virtual_goal)
+            else:
+                record = next(records)
+                self.wall_sim += record.wall_time_s
+                t_f = trial.plan.release.flight_time
+                rng = np.random.default_rng([thrower.seed, trial.index])  # the stream SimThrower measured it with
+                frames_seen, fit = plant.measure(record, t_f, rng)
+                command = command_from_plan(trial.plan, model, t_f + RECORD_MARGIN_S)
+                self.logger.throw(order=goal.order, label=label, part=part, body=body, model=model,
+                                  plan=trial.plan, command=command, record=record, frames_seen=frames_seen, fit=fit,
+                                  true_z=trial.observation.true, virtual_goal=trial.virtual_goal, placed=placed)
             self.logger.json("/learning", "cell.LearningTrial", _trial_dict(goal, trial, run))
+            for issue in trial.issues:
+                self.logger.event("warning", "learning", f"#{goal.order} {goal.part} {label}: {issue}")
             self.progress("trial", goal=goal, trial=trial)
-        failed = [t for t in run.trials if t.observation is None]
-        for t in failed:
-            self.logger.event("warning", "learning", f"#{goal.order} trial {t.index}: {t.note} ({t.plan.reason})")
 
-    def _production(self, goal, part, body, model, plant, best, run, base, targets, target_nominal) -> PartOutcome:
+    def _production(self, goal, part, body, model, plant, best, run, base, targets, target_nominal, faults) -> PartOutcome:
         log = self.logger
         plan = best.plan
         command = command_from_plan(plan, model, plan.release.flight_time + self.settle)
@@ -207,6 +236,10 @@ class JobRun:
                   virtual_goal=best.virtual_goal, placed=[(p.part, p.pose) for p in self.placed], contacts=landing.contacts)
         if landing.collision:
             log.event("error", "collision", landing.collision)
+        grasp = prod.trial.grasp
+        if grasp.state != "held":
+            faults = faults + [{"kind": GRASP_LOST, "trial": None, "detail": f"production throw: {grasp.state}: {grasp.detail}"}]
+            log.event("warning", "throw", f"#{goal.order} {goal.part} production: {GRASP_LOST}: {grasp.state}: {grasp.detail}")
         self._moved_by(goal, prod)
         if landing.ok:
             self.placed.append(Placement(goal.order, self.placed_name(goal), part, R_AP, goal_pose, expected, landing.pose))
@@ -216,11 +249,13 @@ class JobRun:
         log.event(level, "verdict", f"#{goal.order} {goal.part} → {base['target']}: {text} "
                                     f"({landing.position_error * 1e3:.2f} mm, {math.degrees(landing.angle_error):.2f}°)")
         details = {"learning": run.reason, "learned": run.converged, "thrown_trial": best.index,
+                   "thrown_trial_clean": best.clean, "production_grasp": grasp.state,
                    "rest_speed_mps": landing.rest_speed, "tilt_deg": math.degrees(landing.tilt), "landed_after_release_s": _finite(landing.landed_at),
-                   "contacts": list(landing.contacts), "captured_at_s": _finite(prod.captured_at)}
+                   "contacts": list(landing.contacts), "captured_at_s": _finite(prod.captured_at),
+                   "faults": faults, "camera": _camera_totals(run)}
         return PartOutcome(**base, success=landing.ok, trials=len(run.trials), position_error=landing.position_error,
                            angle_error=landing.angle_error, collision=landing.collision, reason=landing.reason,
-                           learned=run.converged, details=details)
+                           learned=run.converged, details=details, faults=tuple(faults))
 
     def _moved_by(self, goal, prod) -> None:
         """Parts placed before that this throw moved: their new pose, and their verdict if out of tolerance."""
@@ -242,14 +277,43 @@ class JobRun:
 
 
 def _production_trial(run):
-    """The trial whose plan the production throw repeats: the last on target, else the closest, else None."""
+    """The trial whose plan the production throw repeats, or None when nothing was measured.
+
+    The last clean trial on target; else the closest clean one (after divergence: the best); only when
+    every measured trial lost its grasp, the closest of those (the outcome's faults say so).
+    """
     measured = [t for t in run.trials if t.error_measured is not None]
     if not measured:
         return None
-    on_target = [t for t in measured if t.error_measured.within(run.options.tolerance)]
+    clean = [t for t in measured if t.clean]
+    on_target = [t for t in clean if t.error_measured.within(run.options.tolerance)]
     if on_target:
         return on_target[-1]
-    return min(measured, key=lambda t: t.error_measured.ratio(run.options.tolerance))
+    return min(clean or measured, key=lambda t: t.error_measured.ratio(run.options.tolerance))
+
+
+def _learning_faults(run) -> list[dict]:
+    """The issues of every trial as the outcome's faults: {"kind", "trial", "detail"}."""
+    return [{"kind": issue.kind, "trial": index, "detail": issue.detail} for index, issue in run.issues]
+
+
+def _compile_faults(reason: str | None) -> list[dict]:
+    """A planner failure behind a goal the compiler found infeasible (an out-of-reach goal is no fault)."""
+    reason = reason or ""
+    for kind, mark in ((PLANNER_ERROR, ERROR_REASON), (PLANNER_TIMEOUT, TIME_LIMIT_REASON)):
+        if mark in reason:
+            return [{"kind": kind, "trial": None, "detail": f"while compiling: {reason}"}]
+    return []
+
+
+def _camera_totals(run) -> dict:
+    """Frames seen, lost and disturbed, markers seen and outliers rejected, over the learning trials."""
+    totals = {"frames": 0, "dropped": 0, "markers": 0, "outliers": 0, "disturbed_frames": 0}
+    for t in run.trials:
+        camera = t.observation.details.get("camera") if t.observation is not None else None
+        for key in totals:
+            totals[key] += int((camera or {}).get(key) or 0)
+    return totals
 
 
 def _finite(x) -> float | None:
@@ -264,5 +328,13 @@ def _trial_dict(goal, trial, run) -> dict:
     return {"part": goal.part, "order": goal.order, "throw": f"trial {trial.index}", "trial": trial.index,
             "goal": state_dict(run.goal), "virtual_goal": state_dict(trial.virtual_goal), "measured": state_dict(obs.measured if obs else None),
             "true": state_dict(obs.true if obs else None), "error_measured": error_dict(e), "error_true": error_dict(trial.error_true),
-            "grasp": obs.grasp if obs else None, "plan_status": trial.plan.status.value, "note": trial.note,
-            "on_target": bool(e is not None and e.within(run.options.tolerance))}
+            "grasp": obs.grasp if obs else None, "plan_status": trial.plan.status.value, "plan_reason": trial.plan.reason,
+            "note": trial.note, "on_target": bool(trial.clean and e.within(run.options.tolerance)),
+            "camera": _trial_camera(obs), "issues": [i.to_dict() for i in trial.issues]}
+
+
+def _trial_camera(obs) -> dict | None:
+    """The camera's counts of a trial (frames, dropped, markers, outliers, noise), simulated quantities only."""
+    camera = obs.details.get("camera") if obs is not None else None
+    keys = ("frames", "dropped", "markers", "outliers", "disturbed_frames", "noise_m")
+    return None if camera is None else {k: camera.get(k) for k in keys}

@@ -22,7 +22,9 @@ class PartOutcome:
     reason : why it failed (None on success).
     learned : the learning converged (measured error within tolerance, confirmed).
     capture : the landing model used.
-    details : JSON-ready extras (contacts, learning reason, rest speed, ...).
+    details : JSON-ready extras (contacts, learning reason, rest speed, faults, camera totals, ...).
+    faults : what went wrong on the way, whether or not the part was placed: {"kind", "trial", "detail"}
+        each, kind one of :data:`cell.learn.issues.KINDS`, trial None for the production throw or the compile.
     """
 
     order: int
@@ -37,6 +39,7 @@ class PartOutcome:
     learned: bool = False
     capture: str = ""
     details: dict = field(default_factory=dict, compare=False)
+    faults: tuple[dict, ...] = field(default=(), compare=False)
 
     def to_dict(self) -> dict:
         """The part object of `cell run --json`."""
@@ -77,11 +80,16 @@ class RunResult:
     def success(self) -> bool:
         return bool(self.parts) and all(p.success for p in self.parts) and not self.interrupted
 
+    @property
+    def faults(self) -> list[dict]:
+        """Every part's faults, each with its part: {"order", "part", "kind", "trial", "detail"}."""
+        return [{"order": p.order, "part": p.part, **f} for p in self.parts for f in p.faults]
+
     def to_dict(self) -> dict:
-        """The `cell run --json` object (the issue's keys), plus capture, seed and the time split."""
+        """The `cell run --json` object (the issue's keys), plus capture, seed, the time split and the faults."""
         return {"job": self.job, "log": self.log, "parts": [p.to_dict() for p in self.parts], "success": self.success,
                 "wall_time_s": self.timing.total, "capture": self.capture, "seed": self.seed,
-                "timing_s": self.timing.to_dict()}
+                "timing_s": self.timing.to_dict(), "faults": self.faults}
 
 
 def format_table(result: RunResult) -> str:
@@ -93,6 +101,9 @@ def format_table(result: RunResult) -> str:
         ang = f"{math.degrees(p.angle_error):7.2f}" if math.isfinite(p.angle_error) else f"{'—':>7}"
         verdict = "placed" if p.success else f"FAILED: {p.reason}"
         lines.append(f"{p.order:>2}  {p.part:<8} {p.target:<14} {p.trials:>6} {pos} {ang}  {verdict}")
+        for f in p.faults:
+            where = "" if f["trial"] is None else f"trial {f['trial']}: "  # else the detail says where
+            lines.append(f"{'':>4}! {where}{f['kind']}: {f['detail']}")
     t = result.timing
     ok = sum(p.success for p in result.parts)
     lines.append(f"{result.job}: {ok}/{len(result.parts)} placed (capture: {result.capture}), {t.total:.1f} s "

@@ -123,7 +123,9 @@ class CameraSpec:
     Frames are taken at ``rate_hz`` on the plant clock from ``window_start`` after
     the commanded release until ``window_end`` (None: the planned flight time),
     with Gaussian noise ``noise`` [m] on each marker coordinate and each frame lost
-    with probability ``drop_probability``.
+    with probability ``drop_probability``. Each marker seen is, with probability
+    ``outlier_probability``, a gross error instead (a reflection or a marker
+    mistaken for another): displaced by ``outlier`` [m] in a random direction.
     """
 
     rate_hz: float
@@ -131,6 +133,8 @@ class CameraSpec:
     drop_probability: float
     window_start: float  # s after release
     window_end: float | None  # s after release
+    outlier_probability: float = 0.0
+    outlier: float = 0.02  # m
 
 
 @dataclass(frozen=True)
@@ -185,6 +189,8 @@ class PlantSpec:
                 "drop_probability": self.camera.drop_probability,
                 "window_start_s": self.camera.window_start,
                 "window_end_s": self.camera.window_end,
+                "outlier_probability": self.camera.outlier_probability,
+                "outlier_m": self.camera.outlier,
             },
         }
 
