@@ -24,12 +24,14 @@ def test_a_draw_changes_the_plant_in_si_and_nothing_else():
     spec = plant_spec(load_layout())
     contact = {"friction": 0.8, "restitution": 0.0}
     values = {"part_mass_factor": 1.1, "kp_factor": 0.5, "stopper_height_offset_mm": 0.3, "camera_noise_mm": 0.2,
+              "camera_outlier_probability": 0.01,
               "plate_friction_factor": 1.1, "landing_friction_factor": 1.25}
     got, landing = perturbed(spec, contact, values)
     assert got.part_error.mass_factor == pytest.approx(spec.part_error.mass_factor * 1.1)
     assert got.tracking.kp == pytest.approx(spec.tracking.kp * 0.5) and got.tracking.kd == spec.tracking.kd
     assert got.arm.stopper_height == pytest.approx(spec.arm.stopper_height + 0.3e-3)
     assert got.camera.noise == pytest.approx(0.2e-3) and got.camera.drop_probability == spec.camera.drop_probability
+    assert got.camera.outlier_probability == 0.01
     assert got.contact.plate_friction == pytest.approx(spec.contact.plate_friction * 1.1)
     assert landing == {"friction": pytest.approx(1.0), "restitution": 0.0} and contact["friction"] == 0.8
     assert perturbed(spec, contact, {}) == (spec, contact)  # no values: the layout's plant

@@ -22,6 +22,7 @@ joint_viscous_factor       0.5 – 2.0       the joint's viscous friction
 joint_coulomb_factor       0.5 – 1.5       the joint's Coulomb friction
 camera_noise_mm            0.05 – 0.3      marker noise (1 σ, per coordinate)
 camera_drop_probability    0.0 – 0.15      frames lost
+camera_outlier_probability 0.0 – 0.02      marker positions seen 20 mm off (gross errors the robust fit rejects)
 landing_friction_factor    1.0 – 1.25      friction of the nests' liners (see below)
 =========================  ==============  =============================================================
 
@@ -69,6 +70,7 @@ DEFAULT_RANGES: tuple[Range, ...] = (
     Range("joint_coulomb_factor", 0.5, 1.5, "joint Coulomb friction"),
     Range("camera_noise_mm", 0.05, 0.3, "marker noise, 1 sigma"),
     Range("camera_drop_probability", 0.0, 0.15, "frames lost"),
+    Range("camera_outlier_probability", 0.0, 0.02, "marker positions seen far off"),
     Range("landing_friction_factor", 1.0, 1.25, "nest liner friction"),
 )
 PARAMETERS = {r.name: r for r in DEFAULT_RANGES}
@@ -98,7 +100,8 @@ def perturbed(spec: PlantSpec, contact: dict, values: dict[str, float]) -> tuple
                    coulomb=get("joint_coulomb_factor", spec.friction.coulomb, "factor"))
     noise = v["camera_noise_mm"]
     camera = rep(spec.camera, noise=spec.camera.noise if noise is None else noise * 1e-3,
-                 drop_probability=get("camera_drop_probability", spec.camera.drop_probability))
+                 drop_probability=get("camera_drop_probability", spec.camera.drop_probability),
+                 outlier_probability=get("camera_outlier_probability", spec.camera.outlier_probability))
     out = rep(spec, part_error=part_error, contact=contact_arm, arm=arm, tracking=tracking, friction=friction, camera=camera)
     landing = dict(contact)
     if v["landing_friction_factor"] is not None:

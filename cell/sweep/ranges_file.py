@@ -62,6 +62,6 @@ def load_ranges(path=None) -> tuple[Range, ...]:
             raise CellInputError(f"{path}: ranges.{r.name}: a factor must stay above 0 (got low {r.low:g})")
         if (r.name == "stopper_friction" or r.name.startswith("camera")) and r.low < 0:
             raise CellInputError(f"{path}: ranges.{r.name}: must not be negative (got low {r.low:g})")
-        if r.name == "camera_drop_probability" and r.high >= 1:
+        if r.name in ("camera_drop_probability", "camera_outlier_probability") and r.high >= 1:
             raise CellInputError(f"{path}: ranges.{r.name}: must be below 1 (got high {r.high:g})")
     return tuple(out)
