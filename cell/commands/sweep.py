@@ -67,6 +67,8 @@ def format_summary(result) -> str:
     lines.append(f"{result.wall_time_s:.0f} s on {result.workers} worker(s): {rate:.1f} runs/min")
     for reason, count in result.failures.items():
         lines.append(f"  {count:>4} × {reason}")
+    if result.faults_seen:
+        lines.append("faults met on the way (samples): " + ", ".join(f"{k} {n}" for k, n in result.faults_seen.items()))
     strong = [a for a in result.associated if a.p < 0.05]
     if strong:
         lines.append("parameters most associated with failure: " + "; ".join(

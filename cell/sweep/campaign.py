@@ -16,6 +16,7 @@ import json
 import logging
 import os
 import time
+from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -36,6 +37,7 @@ class SweepResult:
     ci95: tuple[float, float]
     results_path: str
     failures: dict[str, int]
+    faults_seen: dict[str, int] = field(default_factory=dict)  # fault kind → samples that met it (placed or not)
     associated: list = field(default_factory=list)  # Association, most associated with failure first
     wall_time_s: float = 0.0
     workers: int = 0
@@ -50,7 +52,7 @@ class SweepResult:
         return {"job": self.job, "samples": self.samples, "success_rate": self.success_rate, "ci95": list(self.ci95),
                 "results": self.results_path, "failures": self.failures, "wall_time_s": self.wall_time_s,
                 "requested": self.requested, "workers": self.workers, "interrupted": self.interrupted,
-                "associated_with_failure": [a.to_dict() for a in self.associated]}
+                "faults_seen": self.faults_seen, "associated_with_failure": [a.to_dict() for a in self.associated]}
 
 
 def _client(scheduler: str | None, workers: int):
@@ -128,7 +130,7 @@ def _map(client, job, compiled, params, seed, out, progress) -> tuple[list[dict]
             except Exception as err:  # the worker died under it: a failed sample
                 i, p = by_key[future.key]
                 reason = f"error: {type(err).__name__}: {err}"
-                r = {"index": i, "seed": sample_seed(seed, i), "params": p, "success": False, "trials": 0, "parts": [],
+                r = {"index": i, "seed": sample_seed(seed, i), "params": p, "success": False, "trials": 0, "parts": [], "faults": {},
                      "reason": reason, "failure": failure_kind(reason), "max_position_error_mm": None,
                      "max_phi_error_deg": None, "wall_time_s": None}
             results.append(r)
@@ -143,5 +145,7 @@ def _map(client, job, compiled, params, seed, out, progress) -> tuple[list[dict]
 
 def _summary(job_name, requested, results, path, workers, interrupted, wall0) -> SweepResult:
     ok = sum(r["success"] for r in results)
+    seen = Counter(kind for r in results for kind in r.get("faults", {}))
     return SweepResult(job_name, len(results), requested, ok, success_interval(ok, len(results)), str(path),
-                       failure_counts(results), associations(results), time.perf_counter() - wall0, workers, interrupted)
+                       failure_counts(results), dict(seen.most_common()), associations(results), time.perf_counter() - wall0,
+                       workers, interrupted)

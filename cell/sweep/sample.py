@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 import re
 import time
+from collections import Counter
 
 from .ranges import perturbed
 
@@ -50,7 +51,7 @@ def run_sample(index: int, params: dict, seed: int, job, compiled, max_trials: i
         parts = run.run()
     except Exception as err:  # a bug or a plant that blew up: this sample failed, the sweep goes on
         reason = f"error: {type(err).__name__}: {err}"
-        return {**out, "success": False, "trials": 0, "parts": [], "reason": reason, "failure": failure_kind(reason),
+        return {**out, "success": False, "trials": 0, "parts": [], "reason": reason, "faults": {}, "failure": failure_kind(reason),
                 "max_position_error_mm": None, "max_phi_error_deg": None, "wall_time_s": time.perf_counter() - wall}
     failed = [p for p in parts if not p.success]
     reason = None if not failed else f"#{failed[0].order} {failed[0].part}: {failed[0].reason}"
@@ -58,6 +59,7 @@ def run_sample(index: int, params: dict, seed: int, job, compiled, max_trials: i
     ang = [abs(math.degrees(p.angle_error)) for p in parts if math.isfinite(p.angle_error)]
     return {**out, "success": bool(parts) and not failed, "trials": sum(p.trials for p in parts),
             "parts": [p.to_dict() for p in parts], "reason": reason,
+            "faults": dict(Counter(f["kind"] for p in parts for f in p.faults)),
             "failure": None if not failed else failure_kind(failed[0].reason or "unknown"),
             "max_position_error_mm": max(pos, default=None), "max_phi_error_deg": max(ang, default=None),
             "wall_time_s": time.perf_counter() - wall}
