@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import sys
+import warnings
 
 from .commands import compile, inspect, plan, report, run, schema, sweep, throw, validate
 from .commands.common import EXIT_BAD_INPUT, EXIT_INTERNAL
@@ -18,6 +20,11 @@ COMMANDS = (plan, throw, validate, schema, compile, run, inspect, report, sweep)
 
 
 class _Parser(argparse.ArgumentParser):
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        # argparse takes "-1e6" and "-inf" for options (it knows only -4 and -0.5): they are values here
+        self._negative_number_matcher = re.compile(r"^-(?:(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?|inf|nan)$", re.I)
+
     def error(self, message: str):  # one line, no usage dump
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
@@ -31,8 +38,24 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A warning as one line on stderr (Python's default adds the source line)."""
+    print(f"cell: warning: {category.__name__}: {message} ({os.path.basename(filename)}:{lineno})", file=sys.stderr)
+
+
 def main(argv: list[str] | None = None) -> int:
+    argv = sys.argv[1:] if argv is None else list(argv)
+    for i, arg in enumerate(argv, 1):  # only an in-process caller can pass one; no file name holds it
+        if "\0" in arg:
+            print(f"cell: error: argument {i} holds a NUL character", file=sys.stderr)
+            return EXIT_BAD_INPUT
     args = build_parser().parse_args(argv)
+    with warnings.catch_warnings():
+        warnings.showwarning = _one_line_warning
+        return _run(args)
+
+
+def _run(args) -> int:
     from .task.errors import CellInputError
 
     try:
@@ -46,11 +69,21 @@ def main(argv: list[str] | None = None) -> int:
     except BrokenPipeError:  # `cell ... | head`: the reader left; not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
+    except OSError as err:  # a file the user named that cannot be made or written (a bad path, a full disk)
+        if err.filename is None:
+            return _internal(err)
+        print(f"{err.filename}: {err.strerror or err}", file=sys.stderr)
+        return EXIT_BAD_INPUT
     except Exception as err:  # a bug, not bad input: still one line, unless asked for more
-        if os.environ.get("CELL_DEBUG"):
-            raise
-        print(f"cell: internal error: {type(err).__name__}: {err} (set CELL_DEBUG=1 for the traceback)", file=sys.stderr)
-        return EXIT_INTERNAL
+        return _internal(err)
+
+
+def _internal(err: Exception) -> int:
+    if os.environ.get("CELL_DEBUG"):
+        raise err
+    text = " ".join(str(err).split())  # one line, whatever the exception's message holds
+    print(f"cell: internal error: {type(err).__name__}: {text} (set CELL_DEBUG=1 for the traceback)", file=sys.stderr)
+    return EXIT_INTERNAL
 
 
 if __name__ == "__main__":

@@ -5,27 +5,55 @@ from __future__ import annotations
 import argparse
 import math
 
+from ..limits import MAX_ARGUMENT, MAX_SEED
+
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
 
 
 def finite_float(text: str) -> float:
+    """A real number of at most MAX_ARGUMENT in magnitude (argparse prints the message, exit 2)."""
     try:
         value = float(text)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+        raise argparse.ArgumentTypeError(f"not a number: {_shown(text)}") from None
     if not math.isfinite(value):
-        raise argparse.ArgumentTypeError(f"not a finite number: {text!r}")
+        raise argparse.ArgumentTypeError(f"not a finite number: {_shown(text)}")
+    if abs(value) > MAX_ARGUMENT:
+        raise argparse.ArgumentTypeError(f"out of range: at most {MAX_ARGUMENT:.0e} in magnitude (got {_shown(text)})")
+    return value
+
+
+def whole(text: str, low: int, high: int) -> int:
+    """A whole number in [low, high]."""
+    try:
+        value = int(text)
+    except ValueError:  # also digit strings beyond Python's 4300-digit conversion limit
+        raise argparse.ArgumentTypeError(f"not an integer: {_shown(text)}") from None
+    if not low <= value <= high:
+        raise argparse.ArgumentTypeError(f"must be from {low} to {high} (got {_shown(text)})")
     return value
 
 
 def positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be >= 1 (got {value})")
-    return value
+    return whole(text, 1, MAX_SEED)
+
+
+def at_most(high: int):
+    """The argparse type of a count from 1 to ``high``."""
+    def count(text: str) -> int:
+        return whole(text, 1, high)
+
+    count.__name__ = "count"  # argparse names the type in its messages
+    return count
+
+
+def seed(text: str) -> int:
+    """A seed of numpy's generators: 0 .. MAX_SEED."""
+    return whole(text, 0, MAX_SEED)
+
+
+def _shown(text: str) -> str:
+    return repr(text) if len(text) <= 40 else repr(text[:30]) + f"... ({len(text)} characters)"
 
 
 def add_cell_arguments(p: argparse.ArgumentParser) -> None:
@@ -45,14 +73,18 @@ def load_cell(args):
 
 
 def read_log(read, path):
-    """``read(path)`` for a run log; raises CellInputError (exit 2) when it is missing or unreadable."""
-    from mcap.exceptions import McapError
+    """``read(path)`` for a run log; raises CellInputError (exit 2) when it is missing, unreadable or not a log.
 
+    ``read`` may raise :class:`~cell.log.read.LogError` itself for messages that are not what ``cell run`` writes.
+    """
+    from ..log.read import LogError
     from ..task.errors import CellInputError
 
     try:
         return read(path)
     except FileNotFoundError:
         raise CellInputError(f"{path}: file not found") from None
-    except (McapError, OSError, ValueError) as e:
-        raise CellInputError(f"{path}: not a readable MCAP log ({type(e).__name__}: {e})") from None
+    except LogError as e:
+        raise CellInputError(f"{path}: {e}") from None
+    except OSError as e:
+        raise CellInputError(f"{path}: cannot read the file ({e.strerror or e})") from None

@@ -14,10 +14,21 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-def summarise(path) -> dict:
-    """Topics (schema, count, first and last time [s]), the run's metadata and the outcome per part."""
-    from ..log.read import iter_log, read_attachments, read_metadata
+# What the table reads of the messages a run ends with (anything else passes through to --json as it is).
+OUTCOME = {"part": (str,), "target": (str, None), "success": (bool,), "trials": (int,), "final_error": (dict, None),
+           "reason": (str, None), "order": (int, None)}
+FINAL_ERROR = {"position_mm": (float,), "phi_deg": (float,)}
+SUMMARY = {"success": (bool,)}  # the wall time is in the timing metadata
 
+
+def summarise(path) -> dict:
+    """Topics (schema, count, first and last time [s]), the run's metadata and the outcome per part.
+
+    Raises LogError for a log whose outcome or summary is not what `cell run` writes.
+    """
+    from ..log.read import LogMessage, check_log, checked, iter_log, read_attachments, read_metadata
+
+    check_log(path, started=True)  # an empty file is no log, though a log just opened reads as empty
     topics: dict[str, dict] = {}
     outcomes, summary = [], None
     for m in iter_log(path):
@@ -25,9 +36,12 @@ def summarise(path) -> dict:
         t["count"] += 1
         t["last_s"] = m.log_time / 1e9
         if m.topic == "/outcome":
-            outcomes.append(m.message)
+            outcome = checked(m, OUTCOME)
+            if outcome.get("final_error") is not None:
+                checked(LogMessage(m.topic, m.schema, m.encoding, m.log_time, outcome["final_error"]), FINAL_ERROR)
+            outcomes.append(outcome)
         elif m.topic == "/summary":
-            summary = m.message
+            summary = checked(m, SUMMARY)
     meta = read_metadata(path)
     span = [min((t["first_s"] for t in topics.values()), default=0.0), max((t["last_s"] for t in topics.values()), default=0.0)]
     return {"log": str(path), "run": meta.get("run", {}), "topics": topics, "time_span_s": span,
@@ -59,8 +73,8 @@ def run(args) -> int:
     for p in info["parts"]:
         err = p.get("final_error")
         e = f"{err['position_mm']:.2f} mm, {err['phi_deg']:.2f}°" if err else "—"
-        verdict = "placed" if p["success"] else f"FAILED: {p['reason']}"
-        lines.append(f"#{p.get('order', '?')} {p['part']} → {p['target']}: {verdict} ({p['trials']} trials; {e})")
+        verdict = "placed" if p["success"] else f"FAILED: {p.get('reason')}"
+        lines.append(f"#{p.get('order', '?')} {p['part']} → {p.get('target')}: {verdict} ({p['trials']} trials; {e})")
     if info["success"] is None:
         lines.append("no summary: the run did not finish (interrupted or failed)")
     else:

@@ -7,7 +7,8 @@ import sys
 
 import numpy as np
 
-from .common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, add_cell_arguments, finite_float, load_cell, positive_int
+from ..limits import MAX_STARTS
+from .common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, add_cell_arguments, at_most, finite_float, load_cell, seed
 
 
 def add_parser(sub) -> None:
@@ -26,8 +27,8 @@ def add_parser(sub) -> None:
                    help="convex: phase-plane program, certified (default); sqp: the paper's B-spline SQP")
     p.add_argument("--objective", choices=["maxmin", "paper"], default="maxmin",
                    help="maxmin: largest smallest normalised margin (default); paper: ½dᵀWd as in eq (22), sqp only")
-    p.add_argument("--starts", type=positive_int, default=16, help="random starts per release, sqp (default 16)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the random starts, sqp (default 0)")
+    p.add_argument("--starts", type=at_most(MAX_STARTS), default=16, help=f"random starts per release, sqp (default 16, at most {MAX_STARTS})")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the random starts, sqp (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians)")
     p.set_defaults(run=run)
 

@@ -8,13 +8,17 @@
 
 from __future__ import annotations
 
-import sys
+import os
+import shutil
+import tempfile
+import warnings
 from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
 
-from .common import EXIT_BAD_INPUT, EXIT_OK, read_log
+from ..limits import MAX_NUMBER, MAX_REPORT_PANELS
+from .common import EXIT_OK, read_log
 
 
 def add_parser(sub) -> None:
@@ -28,38 +32,74 @@ def add_parser(sub) -> None:
 FIGURES = ("arm.png", "learning.png", "grasp.png", "flights.png")
 
 
-def collect(path) -> dict:
-    """What the figures need, read from the log."""
-    from ..log.read import iter_log
+ARM_STATE = {"order": (int,), "throw": (str,), "theta": (float,), "theta_ref": (float, None)}
+GRASP = {"order": (int,), "throw": (str,), **{k: (float, None) for k in
+                                             ("N_model", "M_A_model", "M_B_model", "N_plant", "M_A_plant", "M_B_plant")}}
+LEARNING = {"order": (int,), "part": (str,), "trial": (int,), "error_measured": (dict, None), "error_true": (dict, None)}
+ERROR = {"position_mm": (float,), "phi_deg": (float,), "ydot_mps": (float,)}
+OUTCOME = {"order": (int,), "part": (str,), "target": (str, None)}
 
+
+def collect(path) -> dict:
+    """What the figures need, read from the log; LogError for messages that are not what `cell run` writes."""
+    from ..log.read import LogError, LogMessage, check_log, checked, iter_log
+
+    check_log(path, started=True)
     arm = defaultdict(lambda: defaultdict(lambda: {"t": [], "theta": [], "theta_ref": []}))
     grasp = defaultdict(lambda: defaultdict(list))
     learning = defaultdict(list)
     boxes, flights, names = [], {}, {}
     for m in iter_log(path, topics=["/arm/state", "/arm/grasp", "/learning", "/scene", "/outcome"]):
-        msg = m.message
         if m.topic == "/arm/state":
+            msg = checked(m, ARM_STATE)
             a = arm[msg["order"]][msg["throw"]]
             a["t"].append(m.log_time / 1e9)
             a["theta"].append(msg["theta"])
-            a["theta_ref"].append(np.nan if msg["theta_ref"] is None else msg["theta_ref"])
-        elif m.topic == "/arm/grasp" and msg["throw"] == "production":
+            a["theta_ref"].append(np.nan if msg.get("theta_ref") is None else msg["theta_ref"])
+        elif m.topic == "/arm/grasp":
+            msg = checked(m, GRASP)
+            if msg["throw"] != "production":
+                continue
             g = grasp[msg["order"]]
             g["t"].append(m.log_time / 1e9)
             for k in ("N_model", "M_A_model", "M_B_model", "N_plant", "M_A_plant", "M_B_plant"):
-                g[k].append(np.nan if msg[k] is None else msg[k])
+                g[k].append(np.nan if msg.get(k) is None else msg[k])  # missing or null: not measured
         elif m.topic == "/learning":
+            msg = checked(m, LEARNING)
+            for key in ("error_measured", "error_true"):
+                if msg.get(key) is not None:
+                    checked(LogMessage(m.topic, m.schema, m.encoding, m.log_time, msg[key]), ERROR)
             learning[msg["order"]].append(msg)
             names[msg["order"]] = msg["part"]
         elif m.topic == "/scene":
-            for e in msg.entities:
-                if e.id.startswith("pallet/") or e.id.startswith("obstacle/") or e.id.startswith("conveyor/"):
-                    boxes.extend(e.cubes)
-                elif e.id.endswith("/true"):
-                    flights[int(e.id.split("/")[1])] = np.array([[p.x, p.z] for p in e.lines[0].points])
+            try:
+                _scene(m.message, boxes, flights)
+            except (AttributeError, IndexError, ValueError, TypeError) as e:
+                raise LogError(f"not a log of `cell run`: the /scene message at {m.log_time / 1e9:.3f} s "
+                               f"is not a scene of its cell ({type(e).__name__}: {e})") from None
         elif m.topic == "/outcome":
-            names[msg["order"]] = f"{msg['part']} → {msg['target']}"
+            msg = checked(m, OUTCOME)
+            names[msg["order"]] = f"{msg['part']} → {msg.get('target')}"
+    if not arm:
+        raise LogError("holds no arm motion to draw (no /arm/state messages: the run stopped before its first throw)")
     return {"arm": arm, "grasp": grasp, "learning": learning, "boxes": boxes, "flights": flights, "names": names}
+
+
+def _scene(msg, boxes: list, flights: dict) -> None:
+    """The cell's boxes and the true flights of a foxglove.SceneUpdate (every number finite)."""
+    for e in msg.entities:
+        if e.id.startswith(("pallet/", "obstacle/", "conveyor/")):
+            for c in e.cubes:
+                numbers = [c.size.x, c.size.z, c.pose.position.x, c.pose.position.y, c.pose.position.z,
+                           c.pose.orientation.x, c.pose.orientation.y, c.pose.orientation.z, c.pose.orientation.w]
+                if not np.isfinite(numbers).all() or np.abs(numbers).max() > MAX_NUMBER:
+                    raise ValueError(f"entity {e.id[:40]!r} has a box of non-finite or huge numbers")
+            boxes.extend(e.cubes)
+        elif e.id.endswith("/true"):
+            points = np.array([[p.x, p.z] for p in e.lines[0].points], float).reshape(-1, 2)
+            if not np.isfinite(points).all() or (points.size and np.abs(points).max() > MAX_NUMBER):
+                raise ValueError(f"entity {e.id[:40]!r} has a flight of non-finite or huge numbers")
+            flights[int(e.id.split("/")[1])] = points
 
 
 def _cube_outline(c) -> np.ndarray:
@@ -79,7 +119,7 @@ def figures(data: dict, out: Path) -> list[Path]:
     import matplotlib.pyplot as plt
 
     written = []
-    orders = sorted(data["arm"])
+    orders = sorted(data["arm"])[:MAX_REPORT_PANELS]  # more panels than this outgrow what matplotlib can save
     n = max(len(orders), 1)
     fig, axes = plt.subplots(n, 1, figsize=(8, 2.6 * n), squeeze=False)
     for ax, order in zip(axes[:, 0], orders):
@@ -91,6 +131,8 @@ def figures(data: dict, out: Path) -> list[Path]:
         ax.set_ylabel("θ [°]")
         ax.legend(fontsize=7, ncol=4)
     axes[-1, 0].set_xlabel("t [s] from the part's placement on the arm")
+    if len(data["arm"]) > len(orders):
+        fig.suptitle(f"the first {len(orders)} of {len(data['arm'])} parts", fontsize=9)
     fig.tight_layout()
     written.append(_save(fig, out / "arm.png"))
 
@@ -99,8 +141,8 @@ def figures(data: dict, out: Path) -> list[Path]:
     for ax, (key, title, tol) in zip(axes, keys):
         for order, trials in sorted(data["learning"].items()):
             idx = [t["trial"] for t in trials]
-            meas = [t["error_measured"][key] if t["error_measured"] else np.nan for t in trials]
-            true = [t["error_true"][key] if t["error_true"] else np.nan for t in trials]
+            meas = [t["error_measured"][key] if t.get("error_measured") else np.nan for t in trials]
+            true = [t["error_true"][key] if t.get("error_true") else np.nan for t in trials]
             line, = ax.semilogy(idx, meas, "o-", label=f"#{order} measured")
             ax.semilogy(idx, true, "x:", color=line.get_color(), label=f"#{order} true")
         ax.axhline(tol, color="k", lw=0.6, ls="--")
@@ -146,16 +188,40 @@ def _save(fig, path: Path) -> Path:
 
 
 def run(args) -> int:
+    from ..task.errors import CellInputError
+
     out = Path(args.output)
-    if out.exists() and not out.is_dir():
-        print(f"{out}: exists and is not a folder", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    existing = [f for f in FIGURES if (out / f).exists()]
+    try:
+        if out.exists() and not out.is_dir():
+            raise CellInputError(f"{out}: exists and is not a folder")
+        existing = [f for f in FIGURES if (out / f).exists()]
+    except OSError as e:  # a name too long, a folder we may not look into
+        raise CellInputError(f"{out}: cannot use this folder ({e.strerror or e})") from None
     if existing and not args.force:
-        print(f"{out}: already holds {', '.join(existing)} (use --force to overwrite)", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        raise CellInputError(f"{out}: already holds {', '.join(existing)} (use --force to overwrite)")
     data = read_log(collect, args.log)
-    out.mkdir(parents=True, exist_ok=True)
-    for path in figures(data, out):
+    for path in publish(data, out):
         print(path)
     return EXIT_OK
+
+
+def publish(data: dict, out: Path) -> list[Path]:
+    """Draw the figures in a temporary folder beside ``out``, then move them in: never a half-drawn set in ``out``."""
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    except OSError as e:
+        raise OSError(e.errno, e.strerror, str(out)) from None
+    try:
+        with warnings.catch_warnings():  # empty legends, log axes without positive data: cosmetic
+            warnings.simplefilter("ignore")
+            with np.errstate(all="ignore"):
+                drawn = figures(data, staging)
+        if not out.exists():
+            staging.rename(out)  # one step: the folder appears with every figure in it
+            return [out / p.name for p in drawn]
+        for p in drawn:
+            os.replace(p, out / p.name)
+        return [out / p.name for p in drawn]
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from .common import EXIT_FAILED, EXIT_OK
+from .common import EXIT_FAILED, EXIT_OK, seed
 
 EXIT_INTERRUPTED = 130
 
@@ -14,7 +14,7 @@ def add_parser(sub) -> None:
     p = sub.add_parser("run", help="run a job on the simulated cell: learn, throw, land; log everything to MCAP")
     p.add_argument("job", metavar="JOB", nargs="?", help="the job file (default: the bundled tasks/sort_three.yaml)")
     p.add_argument("-o", "--output", metavar="OUT.mcap", help="the log (default: <job name>.mcap in this folder)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the camera noise, frame drops and planner starts (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the camera noise, frame drops and planner starts (default 0)")
     p.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians) instead of the table")
     p.add_argument("--no-images", action="store_true", help="leave the camera images out of the log (on by default for short jobs)")
     p.add_argument("--force", action="store_true", help="overwrite an existing log")

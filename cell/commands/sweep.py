@@ -6,7 +6,7 @@ import json
 import math
 import sys
 
-from .common import EXIT_FAILED, EXIT_OK, positive_int
+from .common import EXIT_FAILED, EXIT_OK, positive_int, seed
 
 EXIT_INTERRUPTED = 130
 
@@ -18,7 +18,7 @@ def add_parser(sub) -> None:
     p.add_argument("--ranges", metavar="FILE", help="YAML that changes the default parameter ranges (see docs/sweep.md)")
     p.add_argument("--scheduler", metavar="ADDRESS", help="a running dask.distributed scheduler (default: a local cluster)")
     p.add_argument("--workers", type=positive_int, help="local worker processes (default: 2, at most the CPU count)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the samples and of every run in them (default 0)")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the samples and of every run in them (default 0)")
     p.add_argument("-o", "--output", metavar="RESULTS.jsonl", help="the results file (default: <job name>.sweep.jsonl here)")
     p.add_argument("--force", action="store_true", help="overwrite an existing results file")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")

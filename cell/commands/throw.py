@@ -9,8 +9,8 @@ import time
 
 import numpy as np
 
-from ..learn.report import error_dict, state_dict
-from .common import EXIT_FAILED, EXIT_OK, add_cell_arguments, finite_float, load_cell, positive_int
+from ..limits import MAX_TRIALS
+from .common import EXIT_FAILED, EXIT_OK, add_cell_arguments, at_most, finite_float, load_cell, seed
 
 
 def positive_float(text: str) -> float:
@@ -27,8 +27,8 @@ def add_parser(sub) -> None:
         help="goal of the part's centre of mass: x, y [m], orientation φ [deg], vertical velocity ẏ [m/s]",
     )
     add_cell_arguments(p)
-    p.add_argument("--trials", type=positive_int, default=10, help="most throws, confirmations included (default 10)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the camera noise and frame drops (default 0)")
+    p.add_argument("--trials", type=at_most(MAX_TRIALS), default=10, help=f"most throws, confirmations included (default 10, at most {MAX_TRIALS})")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the camera noise and frame drops (default 0)")
     p.add_argument(
         "--tolerance", nargs=3, type=positive_float, metavar=("POS_MM", "PHI_DEG", "YDOT_MPS"), default=(2.5, 0.1, 0.01),
         help="on target when the measured errors are under these (default: the paper's 2.5 mm, 0.1°, 0.01 m/s)",
@@ -67,6 +67,7 @@ def run(args) -> int:
 
 def run_to_dict(result, spec, wall_time_s: float) -> dict:
     """The learning run as the JSON object of `cell throw --json` (SI units, radians)."""
+    from ..learn.report import error_dict, state_dict  # here: importing the learner costs a second at startup
     trials = []
     for t in result.trials:
         obs = t.observation

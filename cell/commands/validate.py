@@ -18,16 +18,17 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     from ..task.validate import check
 
-    bad = 0
+    bad = []
     for path in args.files:
         kind, problems = check(path, args.kind)
         if problems:
-            bad += 1
+            bad.append(path)
             for line in problems:
                 print(line)
         else:
             print(f"{path}: ok ({kind})")
     if bad:
-        print(f"cell validate: {bad} of {len(args.files)} file(s) have problems", file=sys.stderr)
+        named = ", ".join(bad[:3]) + (f" and {len(bad) - 3} more" if len(bad) > 3 else "")
+        print(f"cell validate: {len(bad)} of {len(args.files)} file(s) have problems: {named}", file=sys.stderr)
         return EXIT_BAD_INPUT
     return EXIT_OK

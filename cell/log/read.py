@@ -2,29 +2,104 @@
 
 The commands that look at a log (``cell inspect``, ``cell report``) and the
 tests use this; nothing else in ``cell`` reads MCAP.
+
+A log may be anything a user points at, so it is checked before it is read:
+a regular file that starts with the MCAP magic, no record longer than the
+file, and every chunk within :data:`~cell.limits.MAX_LOG_CHUNK_BYTES` once
+decompressed (a 2 KB zstd frame can claim 50 MB). Whatever the ``mcap``
+library raises on a damaged file is raised as :class:`LogError`.
 """
 
 from __future__ import annotations
 
 import json
+import math
+import os
+import stat
 from collections.abc import Iterator
 from dataclasses import dataclass
 
 from mcap.decoder import DecoderFactory as _Factory
 from mcap.exceptions import EndOfFile
-from mcap.reader import NonSeekingReader, make_reader
+from mcap.reader import NonSeekingReader, SeekingReader
+from mcap.records import Chunk, Header
+from mcap.stream_reader import StreamReader
+from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
+
+from cell.limits import MAX_LOG_CHUNK_BYTES, MAX_NUMBER
 
 MCAP0_MAGIC = b"\x89MCAP0\r\n"  # the magic that starts and ends every MCAP file
-from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
+
+
+class LogError(ValueError):
+    """The file is not a readable MCAP log; the message says why (without the path)."""
 
 
 class JsonDecoderFactory(_Factory):
-    """Decodes ``json`` channels into Python objects."""
+    """Decodes ``json`` channels into Python objects (never NaN or infinity: the writer refuses them)."""
 
     def decoder_for(self, message_encoding, schema):
         if message_encoding != "json":
             return None
-        return lambda data: json.loads(data)
+        return _json
+
+
+def _json(data: bytes):
+    value = json.loads(data, parse_constant=_no_constant, parse_float=_finite)
+    if b"\\ud" in data.lower():  # an escaped lone surrogate would break printing the text later
+        _no_surrogates(value)
+    return value
+
+
+def _finite(text: str) -> float:
+    value = float(text)
+    if not math.isfinite(value):  # 1e400
+        raise ValueError(f"JSON holds {text[:20]}, beyond a float")
+    return value
+
+
+def _no_constant(name: str):
+    raise ValueError(f"JSON holds {name}, which cell never writes")
+
+
+def _no_surrogates(value) -> None:
+    if isinstance(value, str):
+        value.encode("utf-8")  # UnicodeEncodeError (a ValueError) for a lone surrogate
+    elif isinstance(value, dict):
+        for k, v in value.items():
+            _no_surrogates(k), _no_surrogates(v)
+    elif isinstance(value, list):
+        for v in value:
+            _no_surrogates(v)
+
+
+def checked(message: LogMessage, spec: dict[str, tuple]) -> dict:
+    """``message``'s JSON object, its keys checked against ``spec`` (key → allowed types; ``None`` in them: may be null).
+
+    ``float`` admits whole numbers too, never booleans, and only finite ones of at
+    most MAX_NUMBER in magnitude. Raises LogError naming the topic, time and key.
+    """
+    where = f"not a log of `cell run`: the {message.topic} message at {message.log_time / 1e9:.3f} s"
+    msg = message.message
+    if not isinstance(msg, dict):
+        raise LogError(f"{where} is not a JSON object")
+    for key, kinds in spec.items():
+        value = msg.get(key)
+        if value is None:
+            if None in kinds:
+                continue
+            raise LogError(f"{where} has no {key!r}")
+        if isinstance(value, bool):
+            ok = bool in kinds
+        elif isinstance(value, (int, float)) and float in kinds:
+            ok = math.isfinite(value) and abs(value) <= MAX_NUMBER
+        else:
+            ok = any(k is not None and k is not float and isinstance(value, k) for k in kinds)
+        if not ok:
+            names = " or ".join({float: "a number", int: "a whole number", str: "text", bool: "true or false",
+                                 dict: "an object", list: "a list", None: "null"}[k] for k in kinds)
+            raise LogError(f"{where}: {key!r} must be {names} (got {json.dumps(value)[:40]})")
+    return msg
 
 
 @dataclass(frozen=True)
@@ -40,6 +115,11 @@ def _factories():
     return [ProtobufDecoderFactory(), JsonDecoderFactory()]
 
 
+def _damaged(e: Exception) -> LogError:
+    text = " ".join(str(e).split())[:200]
+    return LogError(f"not a readable MCAP log ({type(e).__name__}: {text})")
+
+
 def iter_log(path, topics=None) -> Iterator[LogMessage]:
     """Every message of the log, decoded: in log-time order from a finished file.
 
@@ -47,19 +127,25 @@ def iter_log(path, topics=None) -> Iterator[LogMessage]:
     its messages are read from the start in file order (each channel's are in
     time order) up to the last chunk that reached the disk.
     """
-    if is_finished(path):
-        with open(path, "rb") as stream:
-            reader = make_reader(stream, decoder_factories=_factories())
-            for schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics, log_time_order=True):
-                yield LogMessage(channel.topic, schema.name if schema else "", channel.message_encoding, message.log_time, decoded)
-        return
+    size = check_log(path)
+    finished = is_finished(path)
     with open(path, "rb") as stream:
-        reader = NonSeekingReader(stream, decoder_factories=_factories())
         try:
-            for schema, channel, message, decoded in reader.iter_decoded_messages(topics=topics, log_time_order=False):
+            if finished:
+                reader = SeekingReader(stream, decoder_factories=_factories(), record_size_limit=size)
+                messages = reader.iter_decoded_messages(topics=topics, log_time_order=True)
+            else:
+                reader = NonSeekingReader(stream, decoder_factories=_factories(), record_size_limit=size)
+                messages = reader.iter_decoded_messages(topics=topics, log_time_order=False)
+            for schema, channel, message, decoded in messages:
                 yield LogMessage(channel.topic, schema.name if schema else "", channel.message_encoding, message.log_time, decoded)
         except EndOfFile:
-            return
+            if finished:
+                raise _damaged(EOFError("the file ends inside a record")) from None
+        except LogError:
+            raise
+        except Exception as e:  # the mcap and protobuf libraries raise many kinds on a damaged file
+            raise _damaged(e) from None
 
 
 def is_finished(path) -> bool:
@@ -69,26 +155,136 @@ def is_finished(path) -> bool:
             stream.seek(-8, 2)
         except OSError:
             return False
-        return stream.read(8) == MCAP0_MAGIC
+        return stream.read(8) == MCAP0_MAGIC and stream.tell() > 2 * len(MCAP0_MAGIC)
 
 
 def read_summary(path):
     """The file's summary (statistics, channels, schemas), or None for an unfinished file."""
+    size = check_log(path)
     if not is_finished(path):
         return None
     with open(path, "rb") as stream:
-        return make_reader(stream).get_summary()
+        try:
+            return SeekingReader(stream, record_size_limit=size).get_summary()
+        except Exception as e:
+            raise _damaged(e) from None
 
 
 def read_attachments(path) -> dict[str, bytes]:
+    size = check_log(path)
     if not is_finished(path):
         return {}
     with open(path, "rb") as stream:
-        return {a.name: a.data for a in make_reader(stream).iter_attachments()}
+        try:
+            return {a.name: a.data for a in SeekingReader(stream, record_size_limit=size).iter_attachments()}
+        except Exception as e:
+            raise _damaged(e) from None
 
 
 def read_metadata(path) -> dict[str, dict[str, str]]:
+    size = check_log(path)
     if not is_finished(path):
         return {}
     with open(path, "rb") as stream:
-        return {m.name: dict(m.metadata) for m in make_reader(stream).iter_metadata()}
+        try:
+            return {m.name: dict(m.metadata) for m in SeekingReader(stream, record_size_limit=size).iter_metadata()}
+        except Exception as e:
+            raise _damaged(e) from None
+
+
+# --------------------------------------------------------------------------- the check before reading
+
+_checked: dict[tuple, tuple[int, bool]] = {}  # (device, inode, size, mtime) → (size, has a header): scanned once
+
+
+def check_log(path, started: bool = False) -> int:
+    """The file's size, once it is known to be safe to read (see the module docstring); LogError if not.
+
+    A log being written is empty, or holds part of its header, until its first
+    flush: that reads as no messages, unless ``started`` asks for a header
+    (the commands do: an empty file is no log to inspect). FileNotFoundError
+    and other OSErrors of opening the file propagate.
+    """
+    st = os.stat(path)
+    if stat.S_ISDIR(st.st_mode):
+        raise LogError("is a folder, not a log file")
+    if not stat.S_ISREG(st.st_mode):
+        raise LogError("not a regular file (a device, pipe or socket)")
+    key = (st.st_dev, st.st_ino, st.st_size, st.st_mtime_ns)
+    if key not in _checked:
+        with open(path, "rb") as stream:
+            head = stream.read(len(MCAP0_MAGIC))
+            if head != MCAP0_MAGIC[:len(head)]:
+                raise LogError("not an MCAP log (it does not start with the MCAP magic)")
+            stream.seek(0)
+            chunks, header = _scan(stream, st.st_size) if head == MCAP0_MAGIC else (set(), False)
+            if header and is_finished(path):
+                _check_indexes(stream, st.st_size, chunks)
+        _checked[key] = (st.st_size, header)
+    size, header = _checked[key]
+    if started and not header:
+        raise LogError("the file is empty, not an MCAP log" if size == 0 else
+                       "not a readable MCAP log (it ends before its header: nothing was logged)")
+    return size
+
+
+def _scan(stream, size: int) -> tuple[set[int], bool]:
+    """Offsets of the chunks and whether there is a header, every record read once in file order.
+
+    The end of an unfinished file may be cut short anywhere: it is read up to its last whole record.
+    """
+    offsets = set()
+    reader = StreamReader(stream, emit_chunks=True, record_size_limit=size)
+    header = False
+    try:
+        at = stream.tell() + len(MCAP0_MAGIC)
+        for record in reader.records:
+            if not header and not isinstance(record, Header):
+                raise LogError(f"not a readable MCAP log (it starts with a {type(record).__name__} record, not a header)")
+            header = True
+            if isinstance(record, Chunk):
+                _check_chunk(record)
+                offsets.add(at)
+            at = stream.tell()
+    except EndOfFile:  # a writer that was killed leaves the last record cut short
+        pass
+    except LogError:
+        raise
+    except Exception as e:
+        raise _damaged(e) from None
+    return offsets, header
+
+
+def _check_indexes(stream, size: int, chunks: set[int]) -> None:
+    """The summary's chunk index may only point at chunks the scan checked (the seeking reader follows it)."""
+    try:
+        stream.seek(0)
+        summary = SeekingReader(stream, record_size_limit=size).get_summary()
+    except Exception as e:
+        raise _damaged(e) from None
+    for index in summary.chunk_indexes if summary else ():
+        if index.chunk_start_offset not in chunks:
+            raise LogError(f"not a readable MCAP log (its index points at offset {index.chunk_start_offset}, "
+                           f"where no chunk starts)")
+
+
+def _check_chunk(chunk: Chunk) -> None:
+    """A chunk that decompresses to at most MAX_LOG_CHUNK_BYTES, whatever its header and frame claim."""
+    limit = MAX_LOG_CHUNK_BYTES
+    if chunk.uncompressed_size > limit:
+        raise LogError(f"a chunk of the log holds {chunk.uncompressed_size} bytes decompressed "
+                       f"(at most {limit}, the limit for logs)")
+    if chunk.compression == "zstd":
+        import zstandard
+
+        declared = zstandard.frame_content_size(chunk.data)  # the decompressor allocates this, whatever else says
+        if declared > limit or (declared >= 0 and declared != chunk.uncompressed_size):
+            raise LogError(f"a chunk of the log claims {declared} bytes decompressed, its header {chunk.uncompressed_size}")
+    elif chunk.compression == "lz4":
+        import lz4.frame
+
+        data = lz4.frame.LZ4FrameDecompressor().decompress(chunk.data, max_length=limit + 1)
+        if len(data) > limit:
+            raise LogError(f"a chunk of the log decompresses to more than {limit} bytes (the limit for logs)")
+    elif chunk.compression != "":
+        raise LogError(f"a chunk of the log is compressed with {chunk.compression[:20]!r} (zstd, lz4 or none)")

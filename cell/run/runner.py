@@ -65,10 +65,10 @@ def run_job(job_path=None, out=None, options: RunOptions = RunOptions(), force: 
     job = load_job(job_path or DEFAULT_JOB)
     t_load = time.perf_counter() - wall0
     out = Path(out) if out is not None else Path(f"{job.name}.mcap")
-    if out.exists() and not force:
-        raise CellInputError(f"{out}: the log exists (use --force to overwrite it)")
     if out.is_dir():
         raise CellInputError(f"{out}: is a folder, not a log file")
+    if out.exists() and not force:
+        raise CellInputError(f"{out}: the log exists (use --force to overwrite it)")
     images = options.images if options.images is not None else len(job.feed) <= IMAGE_GOALS
     capture = job.layout.data.capture
     log = McapLog(out, force=force)

@@ -15,6 +15,8 @@ from typing import Any
 
 from pydantic import BaseModel, ValidationError
 
+from cell.limits import MAX_ERRORS
+
 from .marked_yaml import FieldPath, Mark, Marks
 from .schema import FieldError, FieldErrors, format_number
 
@@ -36,6 +38,22 @@ class CellInputError(Exception):
         return "\n".join(self.errors)
 
 
+def capped(source: str, lines: Sequence[str], limit: int = MAX_ERRORS) -> list[str]:
+    """The first ``limit`` problem lines of a file, and one line counting the rest."""
+    if len(lines) <= limit:
+        return list(lines)
+    return [*lines[:limit], f"{source}: ... and {len(lines) - limit} more problems (the first {limit} are listed)"]
+
+
+def referred(lines: Sequence[str], source: str, mark: Mark, path: FieldPath) -> list[str]:
+    """Problems of a file that ``source`` refers to at ``path``: each its own line, the reference at its end.
+
+    ``parts/h.yaml:3:11: mass_kg: must be > 0 (got -1) (from tasks/job.yaml:6:9: parts[0])``: the problem's
+    place comes first (where an editor jumps), one line per problem, however deep the chain of references.
+    """
+    return [f"{line} (from {source}:{mark}: {format_path(path)})" for line in lines]
+
+
 def format_path(path: Iterable[str | int]) -> str:
     """``("resting_poses", 0, "down")`` → ``"resting_poses[0].down"``."""
     out = ""
@@ -53,8 +71,11 @@ def message(source: str, mark: Mark | None, path: FieldPath, what: str) -> str:
 
 def did_you_mean(word: str, choices: Sequence[str], noun: str = "allowed") -> str:
     """``"did you mean 'peak_Nm'? allowed: peak_Nm, speed_curve"`` (the first part if a match is close)."""
-    close = difflib.get_close_matches(word, list(choices), n=1, cutoff=0.6)
-    listed = f"{noun}: {', '.join(choices)}"
+    choices = list(choices)
+    # difflib is quadratic in the word: a 100 000-character --pose is close to nothing
+    close = difflib.get_close_matches(word, choices[:1000], n=1, cutoff=0.6) if len(word) <= 200 else []
+    shown = ", ".join(clip(str(c), 40) for c in choices[:10]) + (f", ... ({len(choices)} in all)" if len(choices) > 10 else "")
+    listed = f"{noun}: {shown}"
     return f"did you mean {close[0]!r}? {listed}" if close else listed
 
 
@@ -68,7 +89,12 @@ def show(value: Any) -> str:
         return "a mapping"
     if isinstance(value, (list, tuple)):
         return "a list"
-    return repr(value)
+    return clip(repr(value))
+
+
+def clip(text: str, limit: int = 80) -> str:
+    """``text``, or its start and its length when longer than ``limit`` (a message stays readable)."""
+    return text if len(text) <= limit else f"{text[:limit - 20]}... ({len(text)} characters)"
 
 
 def _num(x: Any) -> str:

@@ -19,7 +19,7 @@ from types import MappingProxyType
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .errors import CellInputError, did_you_mean, message
+from .errors import CellInputError, capped, did_you_mean, message, referred
 from .load import LayoutSpec, PartSpec, PathLike, R_AP, load_file, load_layout, load_part
 from .marked_yaml import Marks
 from .paths import resolve_reference
@@ -95,7 +95,7 @@ def load_job(path: PathLike) -> JobSpec:
 
     def fail() -> CellInputError:
         found = sorted(((marks.at(h), message(source, marks.at(h), h, w)) for h, w in errors), key=lambda m: m[0])
-        return CellInputError([line for _, line in found] + elsewhere)
+        return CellInputError(capped(source, [line for _, line in found] + elsewhere))
 
     layout = None
     ref, why = resolve_reference(source, data.layout, "layout file")
@@ -105,8 +105,7 @@ def load_job(path: PathLike) -> JobSpec:
         try:
             layout = load_layout(ref)
         except CellInputError as e:
-            errors.append((("layout",), f"the layout file {ref!r} is not valid (its errors follow)"))
-            elsewhere.extend(e.errors)
+            elsewhere.extend(referred(e.errors, source, marks.at(("layout",)), ("layout",)))
     parts: dict[str, PartSpec] = {}
     for i, rel in enumerate(data.parts):
         ref, why = resolve_reference(source, rel, "part file")
@@ -116,8 +115,7 @@ def load_job(path: PathLike) -> JobSpec:
         try:
             part = load_part(ref)
         except CellInputError as e:
-            errors.append((("parts", i), f"the part file {ref!r} is not valid (its errors follow)"))
-            elsewhere.extend(e.errors)
+            elsewhere.extend(referred(e.errors, source, marks.at(("parts", i)), ("parts", i)))
             continue
         if part.name in parts:
             errors.append((("parts", i), f"two part files name their part {part.name!r}"))
@@ -185,21 +183,27 @@ def _check_sort(data: JobFile, parts, scene: Scene, feed, errors) -> None:
         rules.append((i, rule, part))
     if len(rules) < len(data.sort):
         return
-    # which nests each arrival may go to: rules for its part (and pose) whose pallet holds it without turning it over
+    # which nests each arrival may go to: rules for its part (and pose) whose pallet holds it without turning it
+    # over — worked out once per part and pose, not per arrival (a feed of 1000 and 2000 rules took minutes)
     nests = [n for p in scene.pallets for n in p.nests]
-    allowed = np.zeros((len(feed), len(nests)), bool)
-    for a, arrival in enumerate(feed):
-        flipped = []
+    in_pallet = {name: [j for j, n in enumerate(nests) if n.pallet == name] for name in pallets}
+    kinds: dict[tuple[str, str], tuple[np.ndarray, list[str]]] = {}
+    for arrival in feed:
+        if (arrival.part, arrival.pose) in kinds:
+            continue
+        row, flipped = np.zeros(len(nests), bool), []
         for i, rule, part in rules:
             if rule.part != arrival.part or (rule.pose is not None and rule.pose != arrival.pose):
                 continue
-            nest0 = pallets[rule.pallet].nests[0]
-            if _turns_over(part, arrival.pose, nest0.R_NP):
+            if _turns_over(part, arrival.pose, pallets[rule.pallet].nests[0].R_NP):
                 flipped.append(f"sort[{i}] ({rule.pallet} holds it the other face up)")
                 continue
-            for j, n in enumerate(nests):
-                allowed[a, j] |= n.pallet == rule.pallet
+            row[in_pallet[rule.pallet]] = True
+        kinds[(arrival.part, arrival.pose)] = (row, flipped)
+    allowed = np.array([kinds[(a.part, a.pose)][0] for a in feed], bool).reshape(len(feed), len(nests))
+    for a, arrival in enumerate(feed):
         if not allowed[a].any():
+            flipped = kinds[(arrival.part, arrival.pose)][1]
             what = ("; ".join(flipped) + ", and a planar throw cannot turn a part over") if flipped else \
                 "no rule names this part and pose"
             errors.append((arrival.where, f"no sort rule can take {arrival.part} arriving {arrival.pose!r}: {what}"))

@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from .clearance import Body, Motion, static_distance, sweep
-from .errors import CellInputError, message
+from .errors import CellInputError, message, referred
 from .load import LayoutSpec, arm_model, load_part
 from .paths import resolve_reference
 from .planar import Pose2, rectangle
@@ -58,6 +58,23 @@ def reach_ratio(layout: LayoutSpec, point) -> float:
     ok = np.isfinite(v) & (t > 0) & (t <= 2.0)
     ratio = np.where(ok, v / (arm.theta_dot_max * rho), np.inf)
     return float(ratio.min())
+
+
+def _overlap(pieces_a, pieces_b) -> float:
+    """The signed distance of two unions of convex pieces where they overlap (< 0), else 0.
+
+    Only pieces whose bounding boxes meet are compared: two pallets of 100
+    nests are 10^4 pairs of pieces, of which a handful can touch.
+    """
+    a = [np.asarray(p, float) for p in pieces_a]
+    b = [np.asarray(p, float) for p in pieces_b]
+    if not a or not b:
+        return 0.0
+    lo_a, hi_a = np.array([p.min(axis=0) for p in a]), np.array([p.max(axis=0) for p in a])
+    lo_b, hi_b = np.array([p.min(axis=0) for p in b]), np.array([p.max(axis=0) for p in b])
+    meet = np.all((lo_a[:, None] <= hi_b[None] + 1e-9) & (lo_b[None] <= hi_a[:, None] + 1e-9), axis=2)
+    pairs = np.argwhere(meet)
+    return min((static_distance([a[i]], [b[j]]) for i, j in pairs), default=0.0)
 
 
 def check_layout(layout: LayoutSpec) -> None:
@@ -101,8 +118,8 @@ def check_layout(layout: LayoutSpec) -> None:
         try:
             part = load_part(path)
         except CellInputError as e:
-            errors.append((("fixtures", i, "part"), f"the part file {path!r} is not valid (its errors follow)"))
-            elsewhere.extend(e.errors)
+            here = ("fixtures", i, "part")
+            elsewhere.extend(referred(e.errors, source, marks.at(here), here))
             continue
         bodies.append((("fixtures", i, "pose"), placed_on(part, Pose2(), fx.pose, fx.name).body(0.0)))
     for i, o in enumerate(data.obstacles):
@@ -123,7 +140,7 @@ def check_layout(layout: LayoutSpec) -> None:
     # bodies overlapping one another
     for i, (here, body) in enumerate(bodies):
         for there, other in bodies[i + 1:]:
-            depth = static_distance(body.pieces, other.pieces)
+            depth = _overlap(body.pieces, other.pieces)
             if depth < -1e-9:  # touching is fine (a part resting on its base)
                 errors.append((there, f"{other.name} overlaps {body.name} (by {-depth * 1e3:.1f} mm)"))
 

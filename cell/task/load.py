@@ -13,7 +13,10 @@ they become SI (m, rad, rad/s, kg m²).
 
 from __future__ import annotations
 
+import io
+import logging
 import os
+import stat
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -24,10 +27,13 @@ import numpy as np
 import trimesh
 from pydantic import BaseModel, ValidationError
 
+from cell.limits import MAX_BODIES, MAX_MESH_BYTES, MAX_MESH_FACES, MAX_NESTS, MAX_NUMBER, MAX_YAML_BYTES, MESH_FORMATS, \
+    MIN_MESH_EXTENT_M
 from cell.model import ArmModel, RestingGeometry, ThrowModel, TorqueSpeedCurve, resting_geometry
 
-from .errors import CellInputError, did_you_mean, message, show, validation_messages
-from .marked_yaml import Mark, Marks, YamlSyntaxError, parse
+from .errors import CellInputError, capped, clip, did_you_mean, message, show, validation_messages
+from .marked_yaml import Mark, Marks, Parsed, YamlSyntaxError, parse
+from .paths import resolve_below
 from .schema import LayoutFile, MeshRef, PartFile, RestingPose
 
 PathLike = str | os.PathLike
@@ -46,6 +52,10 @@ _AXIS = {
 }
 
 M = TypeVar("M", bound=BaseModel)
+
+# trimesh logs without a handler of its own: without this, its warnings about a bad mesh would reach stderr
+# through logging's last resort, under the one-line error.
+logging.getLogger("trimesh").addHandler(logging.NullHandler())
 
 
 # --------------------------------------------------------------------------- specs
@@ -137,22 +147,62 @@ class LayoutSpec:
 # --------------------------------------------------------------------------- reading files
 
 
-def _read_text(source: str) -> str:
-    path = Path(source)
+def read_bytes(source: str, limit: int, what: str = "file") -> bytes:
+    """The bytes of a regular file of at most ``limit`` bytes; CellInputError (one line) otherwise.
+
+    A FIFO would block the open and a device (``/dev/zero``) never end, so
+    only regular files are read, and never more than ``limit`` + 1 bytes.
+    """
+    raw = _read_bounded(source, limit)
+    if len(raw) > limit:
+        raise CellInputError(f"{source}: {what} too large (more than {_size(limit)}; the limit for cell files, "
+                             f"see docs/input_limits.md)")
+    return raw
+
+
+def _read_bounded(source: str, limit: int) -> bytes:
+    if not source:
+        raise CellInputError("'': no file name given")
+    if "\0" in source:
+        raise CellInputError(f"{source!r}: a file name cannot hold a NUL character")
     try:
-        raw = path.read_bytes()
+        st = os.stat(source)
+        if stat.S_ISDIR(st.st_mode):
+            raise CellInputError(f"{source}: is a folder, not a file")
+        if not stat.S_ISREG(st.st_mode):
+            raise CellInputError(f"{source}: not a regular file (a device, pipe or socket)")
+        if st.st_size > limit:
+            raise CellInputError(f"{source}: file too large ({_size(st.st_size)}; at most {_size(limit)}, the limit "
+                                 f"for cell files, see docs/input_limits.md)")
+        with open(source, "rb") as f:
+            return f.read(limit + 1)
     except FileNotFoundError:
         raise CellInputError(f"{source}: file not found") from None
-    except IsADirectoryError:
-        raise CellInputError(f"{source}: is a folder, not a file") from None
-    except OSError as e:
+    except OSError as e:  # permissions, symlink loops, names too long
         raise CellInputError(f"{source}: cannot read the file ({e.strerror or e})") from None
+
+
+def _size(n: int) -> str:
+    return f"{n / 1024 / 1024:.1f} MiB" if n >= 1024 * 1024 else (f"{n / 1024:.0f} KiB" if n >= 1024 else f"{n} bytes")
+
+
+def _read_text(source: str) -> str:
+    raw = read_bytes(source, MAX_YAML_BYTES)
     try:
         return raw.decode("utf-8-sig")
     except UnicodeDecodeError as e:
         line = raw.count(b"\n", 0, e.start) + 1
         col = e.start - (raw.rfind(b"\n", 0, e.start) + 1) + 1
         raise CellInputError(f"{source}:{line}:{col}: not UTF-8 text (byte {raw[e.start]:#04x})") from None
+
+
+def read_document(source: str) -> Parsed:
+    """Read and parse one YAML file, within the limits; CellInputError (one line) if it cannot be."""
+    text = _read_text(source)
+    try:
+        return parse(text)
+    except YamlSyntaxError as e:
+        raise CellInputError(message(source, e.mark, (), e.message)) from None
 
 
 def load_file(path: PathLike, model: type[M]) -> Loaded[M]:
@@ -168,17 +218,14 @@ def load_file(path: PathLike, model: type[M]) -> Loaded[M]:
     CellInputError — with every problem of the file, sorted by position.
     """
     source = os.fspath(path)
-    text = _read_text(source)
+    parsed = read_document(source)
     expected = ", ".join(model.model_fields)
-    try:
-        parsed = parse(text)
-    except YamlSyntaxError as e:
-        raise CellInputError(message(source, e.mark, (), e.message)) from None
     if parsed.data is None:
         raise CellInputError(message(source, Mark(1, 1), (), f"the file is empty (expected a mapping with keys: {expected})"))
     if not isinstance(parsed.data, dict):
         what = f"the top level must be a mapping of keys (got {show(parsed.data)}; expected keys: {expected})"
         raise CellInputError(message(source, parsed.marks.at(()), (), what))
+    _right_kind(source, parsed, model)
     found = [(p.mark, message(source, p.mark, p.path, p.message)) for p in parsed.problems]
     data = None
     try:
@@ -187,8 +234,26 @@ def load_file(path: PathLike, model: type[M]) -> Loaded[M]:
         found += validation_messages(source, e, model, parsed.marks, skip=[p.path for p in parsed.problems if p.dropped])
     if found or data is None:
         found.sort(key=lambda item: item[0])
-        raise CellInputError([line for _, line in found])
+        raise CellInputError(capped(source, [line for _, line in found]))
     return Loaded(data, source, parsed.marks)
+
+
+# The key only one kind of file has (as `cell validate` tells them apart).
+IDENTIFYING_KEYS = {"part": "resting_poses", "layout": "arm", "job": "layout"}
+
+
+def _right_kind(source: str, parsed: Parsed, model: type[BaseModel]) -> None:
+    """One line for a file of another kind (a job given as --cell), not a screen of unknown and missing keys."""
+    from .schema import SCHEMAS
+
+    kind = next((k for k, m in SCHEMAS.items() if m is model), None)
+    if kind is None or IDENTIFYING_KEYS[kind] in parsed.data:
+        return
+    for other, key in IDENTIFYING_KEYS.items():
+        if other != kind and key in parsed.data:
+            where = (key,)
+            raise CellInputError(message(source, parsed.marks.at(where), where, f"unknown key: this is a {other} file, "
+                                         f"not a {kind} file (a {kind} file has {IDENTIFYING_KEYS[kind]}:)"))
 
 
 # --------------------------------------------------------------------------- parts
@@ -213,33 +278,65 @@ def _mesh_from_file(source: str, ref: MeshRef, marks: Marks) -> tuple[trimesh.Tr
     def fail(what: str) -> tuple[None, str]:
         return None, message(source, mark, ("mesh", "file"), what)
 
-    base = Path(source).parent
-    given = Path(ref.file)
-    if given.is_absolute():
-        return fail(f"must be relative to the part file's folder (got the absolute path {ref.file!r})")
-    shown = base / given
+    shown, why = resolve_below(source, ref.file, "mesh file")
+    if why:
+        return fail(why)
+    kind = Path(shown).suffix.lower().lstrip(".")
+    if kind not in MESH_FORMATS:
+        return fail(f"mesh {shown!r}: unsupported format {Path(shown).suffix or '(no extension)'!r} "
+                    f"(one of {', '.join('.' + f for f in MESH_FORMATS)})")
     try:
-        resolved = shown.resolve()
-        inside = resolved.is_relative_to(base.resolve())
-    except (OSError, RuntimeError) as e:  # symlink loops, permissions
-        return fail(f"cannot resolve {str(shown)!r} ({e})")
-    if not inside:
-        return fail(f"must lie in the part file's folder or below it (got {ref.file!r})")
-    if not resolved.exists():
-        return fail(f"mesh file not found (looked for {str(shown)!r})")
-    if not resolved.is_file():
-        return fail(f"{str(shown)!r} is not a file")
+        raw = read_bytes(shown, MAX_MESH_BYTES, "mesh file")
+    except CellInputError as e:
+        return fail(f"mesh {str(e)}")
+    faces = _faces_declared(raw, kind)
+    if faces > MAX_MESH_FACES:
+        return fail(f"mesh {shown!r} has {faces} faces (at most {MAX_MESH_FACES}, the limit for cell files; simplify it)")
+    if kind in ("obj", "off"):  # text formats: say so here rather than let trimesh guess an encoding
+        try:
+            raw.decode("utf-8")
+        except UnicodeDecodeError as e:
+            line = raw.count(b"\n", 0, e.start) + 1
+            return fail(f"mesh {shown!r} is not UTF-8 text (byte {raw[e.start]:#04x} on line {line})")
     try:
-        mesh = trimesh.load_mesh(str(resolved), process=True)
+        with np.errstate(all="ignore"):
+            mesh = trimesh.load_mesh(io.BytesIO(raw), file_type=kind, process=True)
     except Exception as e:  # trimesh raises many kinds (ValueError, KeyError, IndexError, ...) for bad files
-        return fail(f"cannot load mesh {str(shown)!r} ({type(e).__name__}: {e})")
+        return fail(f"cannot load mesh {shown!r} ({type(e).__name__}: {clip(str(e))})")
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
-        return fail(f"mesh {str(shown)!r} has no triangles")
+        return fail(f"mesh {shown!r} has no triangles")
+    if len(mesh.faces) > MAX_MESH_FACES:
+        return fail(f"mesh {shown!r} has {len(mesh.faces)} triangles (at most {MAX_MESH_FACES}, the limit for cell files; simplify it)")
+    v = np.asarray(mesh.vertices)
+    if not np.isfinite(v).all() or np.abs(v).max() > MAX_NUMBER:
+        return fail(f"mesh {shown!r}: vertex coordinates must be finite and at most {MAX_NUMBER:.0e} in magnitude")
     if ref.units == "mm":
         mesh.apply_scale(_MM)
-    if not mesh.is_volume:
-        return fail(f"mesh {str(shown)!r} is not a closed volume (expected watertight, consistently wound, positive volume)")
+    thinnest = float(np.min(mesh.extents))
+    if thinnest < MIN_MESH_EXTENT_M:
+        return fail(f"mesh {shown!r} is {thinnest:.3g} m thin (at least {MIN_MESH_EXTENT_M * 1e3:g} mm along each axis, "
+                    f"the limit for cell files; are its units right?)")
+    with np.errstate(all="ignore"):
+        closed = mesh.is_volume and np.isfinite(mesh.volume) and mesh.volume > 0
+    if not closed:
+        return fail(f"mesh {shown!r} is not a closed volume (expected watertight, consistently wound, positive volume)")
     return mesh, None
+
+
+def _faces_declared(raw: bytes, kind: str) -> int:
+    """A cheap count of the faces a mesh file holds (or says it holds), read before trimesh parses it."""
+    if kind == "obj":
+        return raw.count(b"\nf ") + raw.count(b"\nf\t") + raw.startswith(b"f ")
+    if kind == "stl":
+        if len(raw) >= 84 and len(raw) == 84 + 50 * int.from_bytes(raw[80:84], "little"):
+            return int.from_bytes(raw[80:84], "little")  # binary: the header's count fits the size
+        return raw.count(b"facet")
+    header = raw[:4096].decode("latin-1").split()
+    if kind == "ply":  # "element face N" in the header
+        counts = [header[i + 2] for i in range(len(header) - 2) if header[i] == "element" and header[i + 1] == "face"]
+    else:  # off: "OFF nv nf ne"
+        counts = header[2:3] if header[:1] == ["OFF"] else header[1:2]
+    return max((int(c) for c in counts if c.isdigit()), default=0)
 
 
 def _mesh_from_shape(part: PartFile) -> trimesh.Trimesh:
@@ -300,11 +397,26 @@ def load_layout(path: PathLike | None = None) -> LayoutSpec:
     path = _default(path, DEFAULT_LAYOUT, "layout")
     loaded = load_file(path, LayoutFile)
     spec = LayoutSpec(loaded.data, Path(path), loaded.marks)
+    _within_counts(spec)  # before the geometry checks, which look at every nest and every pair of bodies
     arm_model(spec)  # the model's own invariants, reported now rather than at planning time
     from .layout_checks import check_layout
 
     check_layout(spec)  # names, the arm's swept region, reach (needs geometry)
     return spec
+
+
+def _within_counts(spec: LayoutSpec) -> None:
+    data, source = spec.data, str(spec.path)
+    nests = sum(p.nests.count for p in data.pallets)
+    if nests > MAX_NESTS:
+        where = ("pallets",)
+        raise CellInputError(message(source, spec.marks.at(where), where, f"{nests} nests in all pallets "
+                                     f"(at most {MAX_NESTS}, the limit for cell files)"))
+    bodies = len(data.pallets) + len(data.fixtures) + len(data.obstacles)
+    if bodies > MAX_BODIES:
+        where = max(("pallets",), ("fixtures",), ("obstacles",), key=lambda k: len(getattr(data, k[0])))
+        raise CellInputError(message(source, spec.marks.at(where), where, f"{bodies} pallets, fixtures and obstacles "
+                                     f"(at most {MAX_BODIES}, the limit for cell files)"))
 
 
 def _default(path: PathLike | None, default: Path, kind: str) -> PathLike:
@@ -416,6 +528,8 @@ def plant_spec(layout: LayoutSpec):
             drop_probability=cam.drop_probability,
             window_start=cam.window_start_ms * 1e-3,
             window_end=None if cam.window_end_ms is None else cam.window_end_ms * 1e-3,
+            outlier_probability=cam.outlier_probability,
+            outlier=cam.outlier_mm * _MM,
         ),
     )
 

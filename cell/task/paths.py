@@ -25,6 +25,29 @@ def project_root(folder: Path) -> Path:
     return folder
 
 
+def _written(referrer: str, ref: str) -> str | None:
+    """Why ``ref`` cannot be a path at all (None if it can)."""
+    if not ref:
+        return "must not be empty"
+    if any(ord(c) < 32 or ord(c) == 127 for c in ref):
+        return f"a path cannot hold control characters (got {ref!r})"
+    if Path(ref).is_absolute():
+        return f"must be relative to the folder of {referrer!r} (got the absolute path {ref!r})"
+    return None
+
+
+def _kind_of(shown: str, resolved: Path, what: str) -> str | None:
+    """Why the file at ``resolved`` cannot be read as ``what`` (None if it is a file)."""
+    try:
+        if not resolved.exists():
+            return f"{what} not found (looked for {shown!r})"
+        if not resolved.is_file():
+            return f"{shown!r} is not a file"
+    except OSError as e:  # a name too long for the file system
+        return f"cannot look up {shown!r} ({e.strerror or e})"
+    return None
+
+
 def resolve_reference(referrer: str, ref: str, what: str = "file") -> tuple[str | None, str | None]:
     """Resolve ``ref`` written in the file ``referrer``.
 
@@ -34,21 +57,42 @@ def resolve_reference(referrer: str, ref: str, what: str = "file") -> tuple[str 
     the working directory when ``referrer`` was), or (None, why) — a short
     message for ``file:line:col: field: why``.
     """
-    given = Path(ref)
-    if given.is_absolute():
-        return None, f"must be relative to the folder of {referrer!r} (got the absolute path {ref!r})"
+    why = _written(referrer, ref)
+    if why:
+        return None, why
     base = Path(referrer).parent
-    shown = os.path.normpath(base / given)
+    shown = os.path.normpath(base / ref)
     try:
         resolved = Path(shown).resolve()
         own = base.resolve()
         root = project_root(base)
-    except (OSError, RuntimeError) as e:  # symlink loops, permissions
-        return None, f"cannot resolve {shown!r} ({e})"
+        itself = resolved == Path(referrer).resolve()
+    except (OSError, RuntimeError) as e:  # symlink loops, permissions, names too long
+        return None, f"cannot resolve {shown!r} ({getattr(e, 'strerror', None) or e})"
     if not (resolved.is_relative_to(root) or resolved.is_relative_to(own)):
         return None, f"must stay inside the project folder {str(root)!r} (got {ref!r}, which resolves to {str(resolved)!r})"
-    if not resolved.exists():
-        return None, f"{what} not found (looked for {shown!r})"
-    if not resolved.is_file():
-        return None, f"{shown!r} is not a file"
-    return shown, None
+    if itself:
+        return None, f"refers to {referrer!r} itself (got {ref!r})"
+    why = _kind_of(shown, resolved, what)
+    return (None, why) if why else (shown, None)
+
+
+def resolve_below(referrer: str, ref: str, what: str = "file") -> tuple[str | None, str | None]:
+    """Like :func:`resolve_reference`, but ``ref`` must lie in the referrer's own folder or below it (a part's mesh)."""
+    why = _written(referrer, ref)
+    if why:
+        return None, why.replace(f"the folder of {referrer!r}", "the part file's folder")
+    base = Path(referrer).parent
+    shown = str(base / ref)
+    try:
+        resolved = Path(shown).resolve()
+        inside = resolved.is_relative_to(base.resolve())
+        itself = resolved == Path(referrer).resolve()
+    except (OSError, RuntimeError) as e:  # symlink loops, permissions, names too long
+        return None, f"cannot resolve {shown!r} ({getattr(e, 'strerror', None) or e})"
+    if not inside:
+        return None, f"must lie in the part file's folder or below it (got {ref!r})"
+    if itself:
+        return None, f"refers to {referrer!r} itself (got {ref!r})"
+    why = _kind_of(shown, resolved, what)
+    return (None, why) if why else (shown, None)

@@ -16,7 +16,9 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict, field_validator, model_validator
+
+from cell.limits import MAX_NUMBER, MIN_NUMBER
 
 # --------------------------------------------------------------------------- basics
 
@@ -58,9 +60,22 @@ class _File(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
 
 
+def _in_range(x: float) -> float:
+    """Every number of a file: 0, or between MIN_NUMBER and MAX_NUMBER in magnitude (see cell.limits)."""
+    if x != 0 and not MIN_NUMBER <= abs(x) <= MAX_NUMBER:
+        raise ValueError(f"out of range: numbers in cell files are 0 or between {_e(MIN_NUMBER)} and {_e(MAX_NUMBER)} "
+                         f"in magnitude (got {_e(x)})")
+    return x
+
+
+def _e(x: float) -> str:
+    """``1e9``, ``1e-12``, ``2.5e300``: a number far from 1 as it is written."""
+    return f"{x:g}".replace("e+0", "e").replace("e+", "e").replace("e-0", "e-")
+
+
 # Strict scalars: YAML already typed them, so "18" or `yes` is not a number.
-Number = Annotated[float, Strict()]
-Positive = Annotated[float, Strict(), Field(gt=0)]
+Number = Annotated[float, Strict(), AfterValidator(_in_range)]
+Positive = Annotated[float, Strict(), Field(gt=0), AfterValidator(_in_range)]
 Text = Annotated[str, Strict()]
 Name = Annotated[str, Strict(), Field(pattern=r"^[A-Za-z0-9_.\-]+$", min_length=1)]
 Axis = Literal["+x", "-x", "+y", "-y", "+z", "-z"]
@@ -379,6 +394,11 @@ class PlantCamera(_File):
     window_end_ms: Number | None = Field(
         default=None, gt=0, description="Last frame after the commanded release [ms]; null: the planned flight time."
     )
+    outlier_probability: Number = Field(
+        default=0.0, ge=0, lt=0.5, description="Probability that a marker seen is a gross error (a reflection, a marker "
+        "taken for another) instead; the ballistic fit is robust to them (0: none, so seeded runs stay as they were)."
+    )
+    outlier_mm: Number = Field(default=20.0, gt=0, description="How far an outlier lies from the true marker [mm], in a random direction.")
 
 
 class Plant(_File):

@@ -16,9 +16,11 @@ from typing import Annotated, Literal
 
 from pydantic import Field, Strict, model_validator
 
+from cell.limits import MAX_COUNT
+
 from .schema import _AXES, Axis, FieldError, Name, Number, Positive, Text, _File, _raise_all, format_number as _num
 
-Count = Annotated[int, Strict(), Field(ge=1)]
+Count = Annotated[int, Strict(), Field(ge=1, le=MAX_COUNT)]  # le: 10^9 nests would fill the memory
 
 
 class PlanarPose(_File):

@@ -17,6 +17,8 @@ from typing import Annotated, Literal
 
 from pydantic import Field, Strict, field_validator, model_validator
 
+from cell.limits import MAX_SEED
+
 from .schema import FieldError, Name, Number, Positive, Text, _exactly_one, _File, _raise_all
 from .schema_cell import Count, Placement
 
@@ -62,7 +64,7 @@ class MixItem(FeedItem):
 class RandomFeed(_File):
     """A seeded random stream of arrivals: the same seed gives the same parts in the same order."""
 
-    seed: Annotated[int, Strict()] = Field(description="Seed of the random stream.")
+    seed: Annotated[int, Strict(), Field(ge=0, le=MAX_SEED)] = Field(description="Seed of the random stream (numpy: not negative).")
     count: Count = Field(description="Number of parts.")
     mix: tuple[MixItem, ...] = Field(min_length=1, description="The kinds of arrival and their weights.")
 

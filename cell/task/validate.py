@@ -14,25 +14,25 @@ from pathlib import Path
 from pydantic.json_schema import models_json_schema
 
 from .errors import CellInputError
-from .marked_yaml import YamlSyntaxError, parse
 from .schema import SCHEMAS
 
 KINDS = tuple(SCHEMAS)  # part, layout, job
 _FOLDERS = {"parts": "part", "layouts": "layout", "tasks": "job"}
-_KEYS = (("resting_poses", "part"), ("arm", "layout"), ("layout", "job"))
 
 
 def file_kind(path: str) -> str | None:
-    """part, layout or job — by the file's folder, else by its top-level keys; None if neither tells."""
-    folder = Path(path).resolve().parent.name
+    """part, layout or job — by the file's folder, else by its top-level keys; None if neither tells.
+
+    Raises CellInputError when the folder does not tell and the file cannot be read or parsed.
+    """
+    from .load import IDENTIFYING_KEYS, read_document
+
+    folder = Path(os.path.abspath(path)).parent.name  # abspath: no symlinks followed (a loop must not raise here)
     if folder in _FOLDERS:
         return _FOLDERS[folder]
-    try:
-        data = parse(Path(path).read_text(encoding="utf-8-sig")).data
-    except (OSError, UnicodeDecodeError, YamlSyntaxError):
-        return None
+    data = read_document(path).data
     if isinstance(data, dict):
-        for key, kind in _KEYS:
+        for kind, key in IDENTIFYING_KEYS.items():  # the key only that kind of file has
             if key in data:
                 return kind
     return None
@@ -41,15 +41,14 @@ def file_kind(path: str) -> str | None:
 def check(path: str, kind: str | None = None) -> tuple[str | None, list[str]]:
     """Validate one file: (its kind, every problem as a one-line message); no problems → an empty list."""
     from .job import load_job
-    from .load import load_file, load_layout, load_part
+    from .load import load_layout, load_part
 
-    kind = kind or file_kind(path)
     if kind is None:
         try:  # a file that cannot be read or parsed says so, whatever its kind
-            load_file(path, SCHEMAS["part"])
+            kind = file_kind(path)
         except CellInputError as e:
-            if not os.path.isfile(path) or "YAML syntax error" in str(e) or "not UTF-8" in str(e):
-                return None, list(e.errors)
+            return None, list(e.errors)
+    if kind is None:
         return None, [f"{path}: cannot tell what kind of file this is (a part file has resting_poses, a layout an arm, "
                       f"a job a layout); put it in parts/, layouts/ or tasks/, or give --kind"]
     loader = {"part": load_part, "layout": load_layout, "job": load_job}[kind]

@@ -1,0 +1,7 @@
+"""`python -m cell ...` is `cell ...`."""
+
+import sys
+
+from .cli import main
+
+sys.exit(main())

@@ -1,0 +1,42 @@
+"""Limits on what `cell` reads: every input size cap in one place (documented in docs/input_limits.md).
+
+A real workcell file is a few KB with a few hundred values nested four
+deep; a real mesh is up to a few MB. The caps leave that one to two orders
+of magnitude of room, and keep adversarial input (alias bombs, gigabyte
+files, 10⁹ nests) from taking memory or minutes before it is refused.
+Nothing here imports anything: the loaders, the commands and the log reader
+all read their caps from this module.
+"""
+
+from __future__ import annotations
+
+KiB, MiB = 1024, 1024 * 1024
+
+# --- YAML files (parts, layouts, jobs)
+MAX_YAML_BYTES = 256 * KiB  # the parser reads ~200 KB/s: the largest file parses in about a second
+MAX_YAML_DEPTH = 32  # nesting of mappings and lists (real files: 4), counted after alias expansion
+MAX_YAML_NODES = 20_000  # values, keys and items after alias expansion (real files: a few hundred)
+MAX_TEXT_CHARS = 1024  # any key or text value, paths included
+MAX_INT = 2**63 - 1  # whole numbers (seeds, counts), in magnitude
+MAX_NUMBER = 1e9  # any number in a file, in magnitude: a billion of mm, kg, deg or N is beyond any cell
+MIN_NUMBER = 1e-12  # a number other than 0 is at least this in magnitude (no denormals, no 1e-300 gravity)
+MAX_COUNT = 1_000  # nests in a row, parts in a random feed
+MAX_NESTS = 200  # nests in a whole layout: each is checked for reach (5 ms each)
+MAX_BODIES = 100  # pallets, fixtures and obstacles of a layout: the overlap check compares every pair (1 s at 100)
+MAX_ERRORS = 100  # problems listed per file; the rest are counted in one more line
+
+# --- meshes
+MAX_MESH_BYTES = 32 * MiB  # an ASCII STL of MAX_MESH_FACES triangles is ~25 MB
+MAX_MESH_FACES = 100_000  # triangles; loading, the closed-volume check and the hull take ~0.6 s at this size
+MIN_MESH_EXTENT_M = 1e-4  # a part is at least 0.1 mm across along each of its axes (no slivers of 1e-300 m)
+MESH_FORMATS = ("obj", "stl", "ply", "off")  # self-contained formats: no file a mesh could pull in from elsewhere
+
+# --- command-line values
+MAX_ARGUMENT = 1e6  # any real number on the command line, in magnitude (goals in m, deg, m/s; tolerances)
+MAX_STARTS = 1_000  # `cell plan --starts`
+MAX_TRIALS = 1_000  # `cell throw --trials`
+MAX_SEED = 2**63 - 1  # seeds: 0 .. MAX_SEED (numpy's generators take no negative seed)
+
+# --- run logs (`cell inspect`, `cell report`)
+MAX_LOG_CHUNK_BYTES = 256 * MiB  # one chunk decompressed (`cell run` writes 1 MiB chunks): no decompression bombs
+MAX_REPORT_PANELS = 20  # parts drawn in report's arm.png (beyond that the figure outgrows what matplotlib can save)
