@@ -1,8 +1,8 @@
 """Bad input, everywhere: every file kind and every command ends with one line on stderr and exit 2.
 
 Never a traceback, never a hang, never a half-written output. Files: parts,
-meshes, layouts, jobs, MCAP logs; commands: plan, throw, validate, schema,
-compile, run, inspect, report, and their argument values. Property-based
+meshes, layouts, jobs, sweep ranges, MCAP logs; commands: plan, throw, validate, schema,
+compile, run, inspect, report, sweep, and their argument values. Property-based
 (hypothesis, derandomised): one wrong value anywhere in a valid file must be
 reported in one line at its own file, line and field; whole files that are no
 YAML, or too much of it, in one line saying so.
@@ -33,9 +33,9 @@ ROOT = Path(__file__).resolve().parents[1]
 FAST = dict(derandomize=True, deadline=None,
             suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow, HealthCheck.data_too_large])
 GOAL = ["--goal", "0", "0.4", "150", "0"]
-FOLDER = {"part": "parts", "layout": "layouts", "job": "tasks"}
+FOLDER = {"part": "parts", "layout": "layouts", "job": "tasks", "ranges": "sweeps"}
 SHIPPED = {"part": ROOT / "parts" / "block.yaml", "layout": ROOT / "layouts" / "paper_cell.yaml",
-           "job": ROOT / "tasks" / "sort_three.yaml"}
+           "job": ROOT / "tasks" / "sort_three.yaml", "ranges": ROOT / "sweeps" / "liner_friction.yaml"}
 VALID = {kind: yaml.safe_load(path.read_text()) for kind, path in SHIPPED.items()}
 _n = itertools.count()
 
@@ -95,6 +95,9 @@ def commands(kind: str, path: Path, project: Path) -> list[list[str]]:
     if kind == "layout":
         return [["validate", p], ["plan", *GOAL, "--cell", p], ["plan", "--ydot-window", "0", "0.4", "150", "--cell", p],
                 ["compile", str(job_using(project, layout=path))], ["run", str(job_using(project, layout=path)), "-o", out]]
+    if kind == "ranges":  # read before the job is compiled or a cluster started
+        return [["sweep", str(project / "tasks" / "paper_throw.yaml"), "--samples", "1", "--ranges", p,
+                 "-o", str(project / f"out{next(_n)}.jsonl")]]
     return [["validate", p], ["compile", p], ["run", p, "-o", out]]
 
 

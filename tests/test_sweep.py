@@ -89,7 +89,7 @@ def test_ranges_file_narrows_pins_and_names_its_errors(tmp_path):
     with pytest.raises(CellInputError) as e:
         load_ranges(bad)
     text = str(e.value)
-    assert f"{bad}:2:3: ranges.kp_factor: low (1.2) is above high (0.8)" in text
+    assert f"{bad}:2:15: ranges.kp_factor.low: is above high (1.2 > 0.8)" in text
     assert f"{bad}:3:3: ranges.part_mas_factor: unknown key (did you mean 'part_mass_factor'?" in text
 
 

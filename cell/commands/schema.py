@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import json
 
-from .common import EXIT_OK
+from .common import EXIT_OK, FILE_KINDS
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("schema", help="print the JSON Schema of part, layout and job files")
-    p.add_argument("kind", nargs="?", choices=["part", "layout", "job"],
+    p.add_argument("kind", nargs="?", choices=FILE_KINDS,
                    help="one kind of file (default: a schema that accepts any of them)")
     p.set_defaults(run=run)
 

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import sys
 
-from .common import EXIT_BAD_INPUT, EXIT_OK
+from .common import EXIT_BAD_INPUT, EXIT_OK, FILE_KINDS
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("validate", help="check part, layout and job files (every problem, file:line:col)")
     p.add_argument("files", nargs="+", metavar="FILE", help="YAML files: parts/*.yaml, layouts/*.yaml, tasks/*.yaml")
-    p.add_argument("--kind", choices=["part", "layout", "job"],
+    p.add_argument("--kind", choices=FILE_KINDS,
                    help="the kind of every file (default: told by its folder, else by its keys)")
     p.set_defaults(run=run)
 

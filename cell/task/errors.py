@@ -58,6 +58,8 @@ def format_path(path: Iterable[str | int]) -> str:
     """``("resting_poses", 0, "down")`` → ``"resting_poses[0].down"``."""
     out = ""
     for p in path:
+        if not isinstance(p, int) and (not p.isprintable() or not p):
+            p = repr(p)  # a key like "\r" must not break the error's one line
         out += f"[{p}]" if isinstance(p, int) else (f".{p}" if out else p)
     return out
 

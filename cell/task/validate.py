@@ -1,8 +1,8 @@
 """What ``cell validate`` and ``cell schema`` do: check files of any kind; export the JSON Schema.
 
 The kind of a file is told by its folder (``parts/``, ``layouts/``,
-``tasks/``) or else by its keys (a part has ``resting_poses``, a layout an
-``arm``, a job a ``layout``). Validating a job loads its layout and parts
+``tasks/``, ``sweeps/``) or else by its keys (a part has ``resting_poses``, a
+layout an ``arm``, a job a ``layout``, a sweep's ranges file ``ranges``). Validating a job loads its layout and parts
 too, so their problems are reported as well, each in its own file.
 """
 
@@ -16,8 +16,15 @@ from pydantic.json_schema import models_json_schema
 from .errors import CellInputError
 from .schema import SCHEMAS
 
-KINDS = tuple(SCHEMAS)  # part, layout, job
-_FOLDERS = {"parts": "part", "layouts": "layout", "tasks": "job"}
+KINDS = (*SCHEMAS, "ranges")  # part, layout, job; and the ranges file of `cell sweep`
+_FOLDERS = {"parts": "part", "layouts": "layout", "tasks": "job", "sweeps": "ranges"}
+
+
+def _schemas() -> dict:
+    """Every kind's file model (the ranges file's lives with the sweep, which builds on this layer)."""
+    from cell.sweep.ranges_file import RangesFile
+
+    return {**SCHEMAS, "ranges": RangesFile}
 
 
 def file_kind(path: str) -> str | None:
@@ -32,7 +39,7 @@ def file_kind(path: str) -> str | None:
         return _FOLDERS[folder]
     data = read_document(path).data
     if isinstance(data, dict):
-        for kind, key in IDENTIFYING_KEYS.items():  # the key only that kind of file has
+        for kind, key in {**IDENTIFYING_KEYS, "ranges": "ranges"}.items():  # the key only that kind of file has
             if key in data:
                 return kind
     return None
@@ -40,6 +47,8 @@ def file_kind(path: str) -> str | None:
 
 def check(path: str, kind: str | None = None) -> tuple[str | None, list[str]]:
     """Validate one file: (its kind, every problem as a one-line message); no problems → an empty list."""
+    from cell.sweep.ranges_file import load_ranges
+
     from .job import load_job
     from .load import load_layout, load_part
 
@@ -51,7 +60,7 @@ def check(path: str, kind: str | None = None) -> tuple[str | None, list[str]]:
     if kind is None:
         return None, [f"{path}: cannot tell what kind of file this is (a part file has resting_poses, a layout an arm, "
                       f"a job a layout); put it in parts/, layouts/ or tasks/, or give --kind"]
-    loader = {"part": load_part, "layout": load_layout, "job": load_job}[kind]
+    loader = {"part": load_part, "layout": load_layout, "job": load_job, "ranges": load_ranges}[kind]
     try:
         loader(path)
     except CellInputError as e:
@@ -62,13 +71,14 @@ def check(path: str, kind: str | None = None) -> tuple[str | None, list[str]]:
 def json_schema(kind: str | None = None) -> dict:
     """The JSON Schema (draft 2020-12) of one kind of file, or of any of them (``anyOf``)."""
     if kind is not None:
-        schema = SCHEMAS[kind].model_json_schema()
+        schema = _schemas()[kind].model_json_schema()
         schema["$schema"] = "https://json-schema.org/draft/2020-12/schema"
         return schema
-    _, defs = models_json_schema([(model, "validation") for model in SCHEMAS.values()], ref_template="#/$defs/{model}")
+    models = _schemas()
+    _, defs = models_json_schema([(model, "validation") for model in models.values()], ref_template="#/$defs/{model}")
     return {
         "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "title": "cell files: a part, a layout or a job",
-        "anyOf": [{"$ref": f"#/$defs/{model.__name__}"} for model in SCHEMAS.values()],
+        "title": "cell files: a part, a layout, a job or a sweep's ranges",
+        "anyOf": [{"$ref": f"#/$defs/{model.__name__}"} for model in models.values()],
         "$defs": defs["$defs"],
     }
