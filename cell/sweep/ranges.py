@@ -30,7 +30,7 @@ The liners' friction is drawn from the layout's value *up*: the layout states
 the friction its nests are designed for (a minimum the liner must meet), and
 below it a nest may not hold its part — in the paper cell the block in
 pallet_A (at 30° to the horizontal, its CoM outside the mouth) creeps out when
-the liner's friction is below about 0.77 (against 0.8 stated), a threshold
+the liner's friction is below 0.76 (against 0.8 stated), a threshold
 ``cell sweep --ranges`` with a wider range finds (see docs/sweep.md).
 """
 
