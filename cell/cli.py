@@ -50,7 +50,9 @@ def main(argv: list[str] | None = None) -> int:
             print(f"cell: error: argument {i} holds a NUL character", file=sys.stderr)
             return EXIT_BAD_INPUT
     args = build_parser().parse_args(argv)
-    with warnings.catch_warnings():
+    from .blas import one_blas_thread
+
+    with warnings.catch_warnings(), one_blas_thread():
         warnings.showwarning = _one_line_warning
         return _run(args)
 

@@ -67,18 +67,24 @@ def test_killed_at_random_moments_the_log_is_always_readable(tmp_path, capsys):
     """Six kills at seeded random moments after the log appears; SIGINT/SIGTERM finish it, SIGKILL cuts it."""
     rng = np.random.default_rng(2026)
     signals = [signal.SIGINT, signal.SIGTERM, signal.SIGKILL, signal.SIGINT, signal.SIGTERM, signal.SIGKILL]
-    cut_short = 0
+    cut_short = interrupted = 0
     for k, sig in enumerate(signals):
         out = tmp_path / f"kill{k}.mcap"
-        returncode, stderr = _kill_once(out, sig, float(rng.uniform(0.0, 4.0)))
+        # the log appears once the job has loaded; the run is over ~3 s later (less on a fast machine)
+        latest = 1.5 if sig == signal.SIGKILL else 2.5
+        returncode, stderr = _kill_once(out, sig, float(rng.uniform(0.0, latest)))
         assert out.exists()
         messages = list(iter_log(out))  # decodes every message that reached the disk
         if sig == signal.SIGKILL:
             assert returncode in (-signal.SIGKILL, 0)
             cut_short += not is_finished(out)
         else:
-            assert returncode in (0, 130), stderr
-            assert "Traceback" not in stderr
+            # 130: interrupted and finished the log; 0: done before the signal; -sig: it came while the process was
+            # exiting after the run (its handlers gone), the log already finished
+            assert returncode in (0, 130, -sig), stderr
+            if returncode != -sig:
+                assert "Traceback" not in stderr, stderr
+            interrupted += returncode == 130
             assert is_finished(out) and read_summary(out) is not None  # finished: summary and indexes
             assert len(messages) == read_summary(out).statistics.message_count
         code, stdout, err = run_cli(capsys, "inspect", str(out))
@@ -88,3 +94,4 @@ def test_killed_at_random_moments_the_log_is_always_readable(tmp_path, capsys):
             assert m.log_time >= times.get(m.topic, 0)
             times[m.topic] = m.log_time
     assert cut_short >= 1  # the SIGKILLs did cut a file short (the check above saw unfinished files)
+    assert interrupted >= 1  # and a SIGINT or SIGTERM did stop a run under way

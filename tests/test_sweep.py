@@ -112,19 +112,21 @@ def test_a_campaign_on_a_running_scheduler_is_the_samples_run_here(cluster, tmp_
     assert result.samples == 3 and result.successes == sum(s["success"] for s in samples) and result.workers == 1
     assert lines[-1]["success_rate"] == result.success_rate and lines[-1]["ci95"] == list(result.ci95)
     assert result.ci95 == success_interval(result.successes, 3)
+    from cell.blas import one_blas_thread
+    from cell.plan import reset_caches
     from cell.task.compile import compile_job
     from cell.task.job import load_job
 
     job = load_job(PAPER)
-    compiled = compile_job(job)
+    reset_caches()
+    with one_blas_thread():  # compiled as the sweep's client compiles it
+        compiled = compile_job(job)
     params = draw(ranges, 3, 7)
     for s in samples:
         assert s["params"] == params[s["index"]]
         here = run_sample(s["index"], params[s["index"]], 7, job, compiled)
-        # the same verdicts; rest errors to half a millimetre, not bit for bit: Dask's workers run BLAS on one thread
-        # (OMP_NUM_THREADS=1), this process on several, and a landing amplifies last-bit differences (seen: 0.13 mm)
-        assert {k: here[k] for k in ("success", "trials", "reason")} == {k: s[k] for k in ("success", "trials", "reason")}
-        assert here["max_position_error_mm"] == pytest.approx(s["max_position_error_mm"], abs=0.5)
+        # bit for bit: the sample runs on one BLAS thread here as on the worker (OMP_NUM_THREADS=1)
+        assert {k: v for k, v in here.items() if k != "wall_time_s"} == {k: v for k, v in s.items() if k not in ("wall_time_s", "kind")}
         assert s["trials"] >= 1 and (s["success"] or s["reason"])
         if s["success"]:
             assert s["max_position_error_mm"] < 5.0

@@ -17,6 +17,7 @@ import time
 from importlib import metadata as importlib_metadata
 from pathlib import Path
 
+from cell.blas import one_blas_thread
 from cell.log import McapLog
 from cell.plan import reset_caches
 from cell.task.errors import CellInputError
@@ -55,6 +56,11 @@ def run_job(job_path=None, out=None, options: RunOptions = RunOptions(), force: 
 
     Raises :class:`~cell.task.errors.CellInputError` for bad input (the job, or an existing log without ``force``).
     """
+    with one_blas_thread():  # faster, and the same bits from the library as from the command line
+        return _run_job(job_path, out, options, force, progress, command_line)
+
+
+def _run_job(job_path, out, options, force, progress, command_line) -> RunResult:
     from cell.task.compile import compile_job
     from cell.task.job import load_job
     from cell.task.report import goal_to_dict

@@ -20,6 +20,7 @@ from collections import Counter
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from cell.blas import one_blas_thread
 from cell.plan import reset_caches
 from cell.task.errors import CellInputError
 
@@ -88,7 +89,8 @@ def run_sweep(job_path, samples: int, ranges: tuple[Range, ...], *, results_path
     workers = workers or min(2, os.cpu_count() or 1)
     progress("stage", text=f"compiling {job.name}")
     reset_caches()  # the same goals whatever this process solved before
-    compiled = compile_job(job)
+    with one_blas_thread():  # as `cell compile` and `run_job` compile it
+        compiled = compile_job(job)
     params = draw(ranges, samples, seed)
     progress("stage", text="starting Dask workers" if not scheduler else f"connecting to {scheduler}")
     client, cluster = _client(scheduler, workers)

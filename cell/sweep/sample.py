@@ -33,6 +33,13 @@ def sample_seed(seed: int, index: int) -> int:
 
 def run_sample(index: int, params: dict, seed: int, job, compiled, max_trials: int = 10) -> dict:
     """Sample ``index``: ``job`` (loaded) with ``compiled`` goals on the plant changed by ``params``; a JSON-ready dict."""
+    from cell.blas import one_blas_thread
+
+    with one_blas_thread():  # as a Dask worker runs it: the same bits here and there
+        return _run_sample(index, params, seed, job, compiled, max_trials)
+
+
+def _run_sample(index: int, params: dict, seed: int, job, compiled, max_trials: int) -> dict:
     from cell.run import RunOptions
     from cell.run.orchestrate import JobRun
     from cell.plan import reset_caches
