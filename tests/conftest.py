@@ -43,3 +43,28 @@ def run_cli(capsys, *argv):
         code = exc.code
     out = capsys.readouterr()
     return code, out.out, out.err
+
+
+@pytest.fixture(scope="session")
+def paper_cell():
+    """The default layout's nominal model, plant and block: (model, plant spec, part body)."""
+    from cell.task import load_layout, load_part, throw_model
+    from cell.task.load import part_body, plant_spec
+
+    layout, part = load_layout(), load_part()
+    return throw_model(layout, part), plant_spec(layout), part_body(part)
+
+
+@pytest.fixture(scope="session")
+def paper_trial(paper_cell):
+    """The paper's throw on the default plant, simulated once per test run: (the plan, its ground-truth record)."""
+    from cell.learn.sim_thrower import command_from_plan
+    from cell.plan import plan
+    from cell.sim.plant import Plant
+
+    model, spec, body = paper_cell
+    result = plan(model, PAPER_GOAL)
+    assert result.feasible
+    with Plant(spec, body) as plant:
+        record = plant.throw(command_from_plan(result, model, result.release.flight_time + 0.005))
+    return result, record

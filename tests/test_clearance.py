@@ -179,3 +179,35 @@ def test_the_target_counts_only_outside_its_mouth():
     # the neighbouring nest is no part of the target's mouth: it keeps the full margin
     other = pb.split(1, margin)
     assert not sweep(part, down, [b for b in other if b is not None]).clear
+
+
+def test_the_broad_phase_bound_never_exceeds_the_certified_distance():
+    """Far bodies are not sampled; the bound reported for them must still be a lower bound on the true distance."""
+    from cell.task.clearance import FAR_M
+
+    rng = np.random.default_rng(5)
+    culled = 0
+    for _ in range(40):
+        pieces, motion, _ = random_case(rng)
+        p, _ = motion.at(np.array([motion.duration * rng.uniform(0.0, 1.0)]))
+        bodies = [Body(f"far{i}", (random_polygon(rng, p[0] + rng.normal(0, 0.15, 2), 0.03),), 0.003) for i in range(4)]
+        report = sweep(pieces, motion, bodies)
+        for body, got in zip(bodies, report.bodies):
+            dense, dense_err = brute(pieces, motion, body, 4001)
+            assert got.distance <= dense + 1e-12
+            if np.isnan(got.sampled):  # culled: only when even the bound is far beyond the requirement
+                culled += 1
+                assert got.distance - got.required > FAR_M
+    assert culled >= 20  # the cases exercise the broad phase
+
+
+def test_a_body_that_appears_late_counts_only_from_then():
+    """``after``: the braked arm is an obstacle only once it has stopped; the part touches it at release."""
+    motion = Motion.flight([0.3, 9.0, 0.28, 0.3], 0.019, 9.81)
+    pieces = (rectangle(-0.03, 0.03, -0.015, 0.015),)
+    p, _ = motion.at(np.array([0.0]))
+    there = (rectangle(p[0][0] - 0.05, p[0][0] + 0.05, p[0][1] - 0.05, p[0][1] + 0.05),)
+    assert sweep(pieces, motion, [Body("b", there, 0.0)]).bodies[0].distance < 0
+    late = sweep(pieces, motion, [Body("b", there, 0.0, after=0.05)]).bodies[0]
+    assert late.distance > 0.02 and late.time >= 0.05  # gone 115 mm from where it started in 50 ms
+    assert sweep(pieces, motion, [Body("b", there, 0.0, after=1.0)]).bodies == ()  # after the flight: not there

@@ -224,8 +224,11 @@ def test_sorting_assigns_then_throws_in_order_with_placed_parts_as_obstacles(mon
     assert [c[1] for c in calls[:3]] == ["pallet_C[0]", "pallet_B[0]", "pallet_A[0]"]
     # the third throw, into pallet_A, is blocked by the part in pallet_B: that pair is struck, the job assigned again
     assert [g.target for g in goals] == ["pallet_C[0]", "pallet_A[0]", "pallet_B[0]"] and all(g.feasible for g in goals)
-    # every throw sees the parts placed before it, and only those
-    last = calls[-3:]
-    assert not any(n.startswith("block in") for n in last[0][2])
-    assert {n for n in last[1][2] if n.startswith("block in")} == {"block in pallet_C[0]"}
-    assert {n for n in last[2][2] if n.startswith("block in")} == {"block in pallet_C[0]", "block in pallet_A[0]"}
+    # every throw sees the parts placed before it, and only those; the restart solves again only the throws whose
+    # cell changed (the first, into pallet_C with nothing placed, is the same throw: reused, not solved twice)
+    assert [(c[0], c[1]) for c in calls] == [(1, "pallet_C[0]"), (2, "pallet_B[0]"), (3, "pallet_A[0]"),
+                                             (2, "pallet_A[0]"), (3, "pallet_B[0]")]
+    assert not any(n.startswith("block in") for n in calls[0][2])
+    assert {n for n in calls[3][2] if n.startswith("block in")} == {"block in pallet_C[0]"}
+    assert {n for n in calls[4][2] if n.startswith("block in")} == {"block in pallet_C[0]", "block in pallet_A[0]"}
+    assert [g.order for g in goals] == [1, 2, 3]

@@ -221,24 +221,9 @@ def test_a_flight_that_stops_being_free_is_cut_not_counted_as_outliers():
 
 
 @pytest.fixture(scope="module")
-def paper_cell():
-    from cell.task import load_layout, load_part, throw_model
-    from cell.task.load import part_body, plant_spec
-
-    layout, part = load_layout(), load_part()
-    return throw_model(layout, part), plant_spec(layout), part_body(part)
-
-
-@pytest.fixture(scope="module")
-def paper_throw_record(paper_cell):
-    from cell.learn.sim_thrower import command_from_plan
-    from cell.sim.plant import Plant
-
-    model, spec, body = paper_cell
-    result = plan(model, PAPER_GOAL)
-    t_f = result.release.flight_time
-    with Plant(spec, body) as plant:
-        return plant.throw(command_from_plan(result, model, t_f + 0.005)), t_f
+def paper_throw_record(paper_trial):
+    result, record = paper_trial
+    return record, result.release.flight_time
 
 
 def seen_truth(z, spec):
@@ -395,8 +380,10 @@ def test_a_slipping_part_in_a_job_is_a_reported_fault(paper_job, tmp_path):
     outcome, log = _job_run(paper_job, tmp_path, "slip", slippery, max_trials=3)
     kinds_seen = [f["kind"] for f in outcome.faults]
     assert K.GRASP_LOST in kinds_seen and not outcome.learned
-    assert [f for f in outcome.faults if f["kind"] == K.GRASP_LOST and f["trial"] is None]  # the production throw too
-    assert outcome.details["thrown_trial_clean"] is False and outcome.details["production_grasp"] == "slipped"
+    # every trial slipped and ended far off: the part is not thrown into the cell at all (it would miss its nest)
+    assert outcome.reason.startswith("not thrown: learning did not converge") and "landing tolerance" in outcome.reason
+    assert not outcome.success and "thrown_trial" not in outcome.details
+    assert not [p for p in log["/plan"] if p["throw"] == "production"]
     assert outcome.details["faults"] == list(outcome.faults)  # as /outcome logs it
     learning = log["/learning"]
     assert all(t["grasp"] == "slipped" and not t["on_target"] for t in learning if t["measured"] is not None)

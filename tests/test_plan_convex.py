@@ -124,3 +124,9 @@ def test_ydot_window_of_the_papers_goal():
     assert not plan_convex(model, [0.0, 0.4, np.radians(150), hi + 0.01]).feasible
     assert not plan_convex(model, [0.0, 0.4, np.radians(150), lo - 0.01]).feasible
     assert w.window_margins[0] > 0
+    # the edges, bisected on the sign alone (feasible_at), are where the full margin (wind-ups included) changes sign
+    from cell.plan.windows import margin_at
+
+    for inside, outside in ((lo, lo - 2e-3), (hi, hi + 2e-3)):
+        assert margin_at(model, 0.0, 0.4, np.radians(150), inside, ConvexOptions()) > 0
+        assert margin_at(model, 0.0, 0.4, np.radians(150), outside, ConvexOptions()) <= 0

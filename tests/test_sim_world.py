@@ -9,33 +9,14 @@ import pytest
 import trimesh
 
 from cell.model import frames
-from cell.plan import plan
 from cell.sim.part import box_union, collision_pieces, marker_positions
-from cell.sim.plant import Plant
 from cell.sim.world import World
 from cell.task import load_layout, load_part, throw_model
-from cell.task.load import part_body, plant_spec
-
-from conftest import PAPER_GOAL
 
 
 @pytest.fixture(scope="module")
-def cell():
-    layout, part = load_layout(), load_part()
-    return throw_model(layout, part), plant_spec(layout), part_body(part)
-
-
-@pytest.fixture(scope="module")
-def paper_trial(cell):
-    """The paper's throw on the default plant: the plan and its ground truth."""
-    from cell.learn.sim_thrower import command_from_plan
-
-    model, spec, body = cell
-    result = plan(model, PAPER_GOAL)
-    assert result.feasible
-    with Plant(spec, body) as plant:
-        record = plant.throw(command_from_plan(result, model, result.release.flight_time + 0.005))
-    return result, record
+def cell(paper_cell):
+    return paper_cell
 
 
 def test_frames_round_trip():
@@ -167,3 +148,33 @@ def test_the_plant_section_is_converted_to_si(cell):
     assert spec.arm.stopper_height == pytest.approx(0.002) and spec.arm.inertia == pytest.approx(0.0482794992)
     # every mismatch is on by default
     assert spec.friction.coulomb > 0 and spec.part_error.mass_factor != 1 and spec.part_error.inertia_factor != 1
+
+
+def test_the_compilers_braked_arm_is_where_the_plants_arm_stops(paper_trial):
+    """:class:`cell.task.braked_arm.BrakedArm` against PyBullet: after the paper's throw the plant's arm comes to rest
+    inside the angles the compiler's body covers, at about the time it says; a flight falling back onto it is blocked."""
+    from cell.task.braked_arm import SHORT, BrakedArm
+    from cell.task.clearance import Motion, sweep
+    from cell.task.compile import flying_pieces
+
+    result, record = paper_trial
+    layout, part = load_layout(), load_part()
+    model = throw_model(layout, part)
+    arm = BrakedArm.of(layout, model, 0.003)
+    rel = result.release
+    t_stop, theta_stop = arm.stop(rel.theta, rel.theta_dot)
+    k = int(np.searchsorted(record.t, record.release_time - 1e-9))
+    stopped = k + int(np.flatnonzero(record.theta_dot[k:] <= 0.0)[0])
+    plant_theta, plant_t = record.theta[stopped], record.t[stopped] - record.release_time
+    braking = theta_stop - rel.theta
+    assert 0.1 < braking < 0.2  # 9.4 rad/s against ~13 N m on 0.048 kg m²
+    assert theta_stop - SHORT * braking <= plant_theta <= theta_stop  # stops a little short of the nominal
+    assert abs(plant_t - t_stop) < 3e-3
+    assert np.ptp(record.theta[stopped:]) < 2e-3  # and holds there
+
+    # a lob that falls back past the pivot lands on the braked arm; before the arm stops it is not there
+    u = (0.2, 7.0, 0.25, 0.6)
+    motion = Motion.flight(u, model.d, model.gravity)
+    body = arm.body(u)
+    report = sweep(flying_pieces(part, "flat"), motion, [body])
+    assert report.bodies[0].distance < 0 and report.bodies[0].time > body.after

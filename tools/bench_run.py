@@ -1,6 +1,7 @@
 """Benchmark `cell run` (issue 6): the sorting demo end to end and its split, and how the cost grows with the work.
 
-Run: ``python tools/bench_run.py [--sizes 3 9 27] [--seed 0] [--keep DIR]`` (~2–4 min on 2 cores).
+Run: ``python tools/bench_run.py [--sizes 3 9 27] [--seed 0] [--capture physics|ideal] [--rule vertical|clear] [--keep DIR]``
+(~6 min on 2 cores; the timings are noisy on shared cores, the counts are not).
 
 What is measured
 ----------------
@@ -8,103 +9,166 @@ sort_three  ``cell run tasks/sort_three.yaml`` as a user runs it (images on): wa
             load, compile (nests, ẏ windows, plans, certified clearances), plan (the learner's replans),
             simulate (every PyBullet trial and production throw), log (building and writing messages),
             render (the camera images) — and the log's size.
-scaling     generated sorting jobs of 3, 9 and 27 blocks into pallet arrays (rows of 3 nests at sites the
-            arm reaches, chosen greedily from a grid with the flight inverse; see ``sites``), images off:
-            the same split per part fed, and how many parts were placed.
+scaling     generated sorting jobs of 3, 9 and 27 blocks (images off, ``capture: physics``) into a floor of
+            pallets (below): the same split per part, how many parts were placed, and where the compile and
+            the simulation spend their time (probes wrapped around ``cell.task.compile``'s steps for the
+            duration of a run only; nothing in ``cell`` is changed).
 
-The generated project (layout, job files, the block) is written to a temporary folder (``--keep DIR``
-keeps it there instead), so nothing in the repository changes.
+The generated cell
+------------------
+The arm reaches a floor 1 m below its pivot from 0.35 to 1.7 m out on either side (``cell plan --ydot-window``:
+a window of ẏ about −5 m/s wide 0.2–0.5 m/s at every such point, the block upside down, φ = 180°): flights
+into it come down steeply (~70° below the horizontal), so a flight into one nest passes high over every nest
+nearer the arm and never reaches the ones beyond. ``floor_cell`` lays pallets of 3 flat pockets there
+(76 × 8 mm at 84 mm pitch, the 60 mm block lying in them upside down), alternately left and right, from the
+second pallet out on each side inward last: a job of n blocks gets ceil(n / 3) + 1 pallets (one spare), so
+the cell grows with the job — 6, 12 and 30 nests. The compiler says which nests it cannot reach clear: of the
+30, the two nearest the pivot on the left (the flight comes down onto the braked arm) and the right one
+nearest the conveyor. The jobs throw with ``ydot: vertical`` (the steepest descent the arm can make): right of
+the arm the planner also has a flatter window of ẏ (about −4 m/s) whose throws are released with the arm
+pointing nearly straight down after a wind-up; on the plant the block slides onto the outer stopper in them and
+leaves spun down by several rad/s, 130° off at the goal, which the learner cannot take out (``ydot: clear``
+picks that window for some nests: run with ``--rule clear`` to see it).
+
+The generated project (layout, job files, the block) is written to a temporary folder (``--keep DIR`` keeps it
+there instead), so nothing in the repository changes.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
+import math
 import shutil
 import sys
 import tempfile
 import time
+from collections import defaultdict
 from pathlib import Path
-
-import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-PITCH_MM, NESTS_PER_PALLET = 56.0, 3
-PHIS_DEG = (150.0, 165.0, 180.0, 195.0, 205.0, 215.0, 225.0)
+FLOOR_MM = -1000.0  # the pallets' mouth line, below the pivot
+PITCH_MM, POCKET_MM = 84.0, (76.0, 8.0)  # 8 mm walls; the block lies 8 mm deep, 22 mm proud of the mouth
+NESTS_PER_PALLET = 3
+# pallet centres [mm], in the order a growing cell takes them: second out on each side first, the nearest last
+CENTRES_MM = (-730.0, 880.0, -990.0, 1140.0, -1250.0, 1400.0, -1510.0, 1660.0, -470.0, 620.0)
 
 
-def sites(count: int) -> list[tuple[float, float, float]]:
-    """(x_mm, y_mm, pallet angle_deg) of pallets whose ``NESTS_PER_PALLET`` nests the arm can reach.
-
-    A nest holding the block end first at φ has its pallet at angle φ + 90°; a site is kept when the
-    flight inverse has a feasible release into each of its nests for some ẏ in a coarse grid and the
-    planner has a ẏ window for each, the pallet stays 340 mm from the pivot (the arm sweeps 310 mm)
-    and 200 mm from every site kept. Whether the flights clear the other pallets and the parts placed
-    before is the compiler's call (a nest it cannot reach clear is left to the others).
-    """
-    from cell.plan import ydot_windows
-    from cell.task.load import load_layout, load_part, throw_model
-
-    model = throw_model(load_layout(), load_part(), "flat")
-    chosen: list[tuple[float, float, float]] = []
-    offsets = (np.arange(NESTS_PER_PALLET) - (NESTS_PER_PALLET - 1) / 2) * PITCH_MM * 1e-3
-    for y in np.arange(0.45, -0.05, -0.05):
-        for x in np.arange(-0.65, 0.01, 0.05):
-            for phi_deg in PHIS_DEG:
-                angle = np.radians(phi_deg + 90.0)
-                along = np.array([np.cos(angle), np.sin(angle)])
-                mouth = np.array([-np.sin(angle), np.cos(angle)])  # the pallet's y: out of its mouths
-                nests = [np.array([x, y]) + o * along for o in offsets]
-                half = offsets[-1] + 0.024 + 0.006  # the row's half length, pockets and walls [m]
-                corners = [np.array([x, y]) + a * along + b * mouth for a in (-half, half) for b in (-0.018, 0.036)]
-                if min(np.hypot(*c) for c in corners) < 0.34 or any(np.hypot(x - cx / 1e3, y - cy / 1e3) < 0.2 for cx, cy, _ in chosen):
-                    continue
-                goals = [n + 0.021 * mouth for n in nests]  # the held block's CoM is 21 mm out of the mouth
-                ok = all(any(r.feasible for yd in (-2.0, -1.0, 0.0) for r in model.releases([*g, np.radians(phi_deg), yd]))
-                         for g in goals)  # cheap: the flight inverse ...
-                ok = ok and all(ydot_windows(model, *g, np.radians(phi_deg)).windows for g in goals)  # ... then the planner
-                if ok:
-                    chosen.append((x * 1e3, y * 1e3, phi_deg + 90.0))
-                    break
-            if len(chosen) == count:
-                return chosen
-    return chosen
+def floor_cell(n_parts: int) -> list[tuple[str, float]]:
+    """(name, centre x [mm]) of the pallets for a job of ``n_parts`` blocks: enough nests and one pallet spare."""
+    count = min(math.ceil(n_parts / NESTS_PER_PALLET) + 1, len(CENTRES_MM))
+    chosen = sorted(CENTRES_MM[:count])
+    return [(f"floor_{k}", x) for k, x in enumerate(chosen)]
 
 
-def write_project(folder: Path, n_parts: int, site_list) -> Path:
-    """A layout with pallet arrays at ``site_list`` (no fixtures) and a job sorting ``n_parts`` blocks; returns the job."""
+def write_project(folder: Path, n_parts: int, pallets, capture: str = "physics", rule: str = "vertical") -> Path:
+    """A layout with the floor pallets (no fixtures) and a job sorting ``n_parts`` blocks into them; returns the job."""
     for sub in ("parts", "layouts", "tasks"):
         (folder / sub).mkdir(parents=True, exist_ok=True)
     shutil.copy(ROOT / "parts" / "block.yaml", folder / "parts" / "block.yaml")
     shutil.copytree(ROOT / "parts" / "meshes", folder / "parts" / "meshes", dirs_exist_ok=True)
     src = (ROOT / "layouts" / "paper_cell.yaml").read_text()
     head, landing = src.split("# Fig. 10")[0], src[src.index("# How `cell run` lands"):]
-    pallets = ["pallets:"]
-    for k, (x, y, angle) in enumerate(site_list):
-        side = "+x" if -np.sin(np.radians(angle)) > 0 else "-x"  # the side gravity pulls the block to
-        pallets.append(f"""  - name: array_{k}
-    pose: {{x_mm: {x:.1f}, y_mm: {y:.1f}, angle_deg: {angle:.1f}}}
-    nests:
-      count: {NESTS_PER_PALLET}
-      pitch_mm: {PITCH_MM}
-      pocket: {{width_mm: 48, depth_mm: 10}}
-      holds: {{down: +x, along: +z}}
-      ledge: {{side: {side}, face_mm: 17.5, length_mm: 36}}""")
-    (folder / "layouts" / "arrays.yaml").write_text(head.replace("name: paper_cell", "name: array_cell") + "\n".join(pallets) + "\n\n" + landing)
-    rules = "".join(f"  - {{part: block, pallet: array_{k}, ydot: clear}}\n" for k in range(len(site_list)))
+    if capture != "physics":
+        landing = landing.replace("\ncapture: physics", f"\ncapture: {capture}")
+    rows = "".join(
+        f"  - name: {name}\n"
+        f"    pose: {{x_mm: {x}, y_mm: {FLOOR_MM}, angle_deg: 0.0}}\n"
+        f"    nests:\n      count: {NESTS_PER_PALLET}\n      pitch_mm: {PITCH_MM}\n"
+        f"      pocket: {{width_mm: {POCKET_MM[0]}, depth_mm: {POCKET_MM[1]}}}\n"
+        f"      holds: {{down: +z, along: -x}}   # upside down: it lands after half a turn more than on the arm\n"
+        for name, x in pallets)
+    layout = head.replace("name: paper_cell", "name: floor_cell") + "pallets:\n" + rows + "\n" + landing
+    (folder / "layouts" / "floor.yaml").write_text(layout)
+    rules = "".join(f"  - {{part: block, pallet: {name}, ydot: {rule}}}\n" for name, _ in pallets)
     feed = "".join("    - {part: block, pose: flat}\n" for _ in range(n_parts))
     job = folder / "tasks" / f"sort_{n_parts}.yaml"
-    job.write_text(f"name: sort_{n_parts}\nlayout: ../layouts/arrays.yaml\nparts: [../parts/block.yaml]\nmargin_mm: 3\n"
-                   f"feed:\n  sequence:\n{feed}sort:\n{rules}")
+    job.write_text(f"name: sort_{n_parts}\nlayout: ../layouts/floor.yaml\nparts: [../parts/block.yaml]\n"
+                   f"margin_mm: 3\nfeed:\n  sequence:\n{feed}sort:\n{rules}")
     return job
 
 
-def timed_run(job, out, images, seed):
+# --------------------------------------------------------------------------- probes
+
+
+class CompileProbe:
+    """Wall time and calls of the compiler's steps, and the bodies each scan and sweep checks, for one ``with``."""
+
+    def __init__(self):
+        self.t = defaultdict(float)
+        self.n = defaultdict(int)
+        self.bodies = defaultdict(int)
+
+    @contextlib.contextmanager
+    def active(self):
+        import cell.task.compile as comp
+        import cell.task.ydot as ydot
+
+        saved = []
+
+        def wrap(module, name, slot, count_bodies=False):
+            fn = getattr(module, name)
+
+            def probe(*args, **kwargs):
+                # compile._windows(ctx, part, pose, goal, bodies, coarse): the scoring pass's scan, or a throw's fine one
+                coarse = args[5] if len(args) > 5 else kwargs.get("coarse")
+                where = ("score_scan" if coarse else "solve_scan") if slot == "windows" else slot
+                t = time.perf_counter()
+                try:
+                    return fn(*args, **kwargs)
+                finally:
+                    self.t[where] += time.perf_counter() - t
+                    self.n[where] += 1
+                    if count_bodies:
+                        self.bodies[where] += len(args[2] if len(args) > 2 else kwargs["bodies"])
+                    elif slot == "windows":
+                        self.bodies[where] += len(args[4])
+
+            saved.append((module, name, fn))
+            setattr(module, name, probe)
+
+        wrap(comp, "_score", "score")
+        wrap(comp, "_windows", "windows")
+        wrap(comp, "solve_goal", "solve")
+        wrap(comp, "assign", "assign")
+        wrap(comp, "ydot_windows", "arm_windows")
+        wrap(comp, "plan", "plan")
+        wrap(ydot, "sweep", "sweep_probe", count_bodies=True)
+        wrap(comp, "sweep", "sweep_final", count_bodies=True)
+        try:
+            yield self
+        finally:
+            for module, name, fn in reversed(saved):
+                setattr(module, name, fn)
+
+    def lines(self, compile_s: float) -> list[str]:
+        t, n, b = self.t, self.n, self.bodies
+        sweeps = n["sweep_probe"] + n["sweep_final"]
+        bodies = b["sweep_probe"] + b["sweep_final"]
+        t_sweep = t["sweep_probe"] + t["sweep_final"]
+
+        def per(k, slot=None):
+            return t[slot or k] / max(n[k], 1)
+
+        return [
+            f"compile {compile_s:6.1f} s = scoring {t['score']:6.1f} s ({n['score_scan']} nests scanned, {per('score_scan', 'score'):4.2f} s "
+            f"each, against {b['score_scan'] / max(n['score_scan'], 1):4.1f} bodies; {n['score']} (part, nest) pairs looked up)"
+            f" + solving {t['solve']:6.1f} s ({n['solve']} throws, {per('solve'):4.2f} s each, against "
+            f"{b['solve_scan'] / max(n['solve_scan'], 1):4.1f} bodies on average), restarts {max(n['assign'] - 1, 0)}",
+            f"        inside: arm windows {n['arm_windows']} × {per('arm_windows'):4.2f} s = {t['arm_windows']:5.1f} s, "
+            f"clearance sweeps {sweeps} × {bodies / max(sweeps, 1):4.1f} bodies = {t_sweep:5.1f} s "
+            f"({t_sweep / max(bodies, 1) * 1e3:4.1f} ms per body), plans {n['plan']} = {t['plan']:5.1f} s",
+        ]
+
+
+def timed_run(job, out, images, seed, probe: CompileProbe | None = None):
     from cell.run import RunOptions, run_job
 
     t = time.perf_counter()
-    result = run_job(job, out, RunOptions(seed=seed, images=images), force=True)
+    with probe.active() if probe is not None else contextlib.nullcontext():
+        result = run_job(job, out, RunOptions(seed=seed, images=images), force=True)
     return result, time.perf_counter() - t
 
 
@@ -118,38 +182,60 @@ def split_line(label: str, result, wall: float, per: int, size_mb: float) -> str
             f"log {t.log / per:5.2f})  {size_mb:6.1f} MB")
 
 
+def sim_line(result) -> str:
+    t = result.timing
+    trials = sum(p.trials for p in result.parts)
+    throws = trials + len(result.parts)  # learning trials, and one production throw each
+    return (f"simulate {t.simulate:6.1f} s: {throws} throws ({trials} learning trials + {len(result.parts)} production), "
+            f"{t.simulate / max(throws, 1):4.2f} s per throw, {trials / max(len(result.parts), 1):4.2f} trials per part")
+
+
 def main() -> int:
     from cell.task.errors import CellInputError
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[3, 9, 27])
     ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--keep", metavar="DIR", help="write the generated project here and keep it")
+    ap.add_argument("--capture", choices=("physics", "ideal"), default="physics",
+                    help="the generated layout's landing model (default: physics, as the paper cell)")
+    ap.add_argument("--rule", choices=("vertical", "clear"), default="vertical", help="the generated jobs' ẏ rule")
+    ap.add_argument("--keep", metavar="DIR", help="write the generated projects here and keep them")
     args = ap.parse_args()
     folder = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench_run_"))
     head = f"{'job':<12} {'placed':>7} {'wall':>9} {'load':>6} {'compile':>6} {'plan':>6} {'sim':>6} {'log':>6} {'render':>6} {'other':>6}"
     print(head)
     out = folder / "sort_three.mcap"
     result, wall = timed_run(ROOT / "tasks" / "sort_three.yaml", out, None, args.seed)
-    print(split_line("sort_three", result, wall, len(result.parts), out.stat().st_size / 1e6))
-    t = time.perf_counter()
-    site_list = sites(int(np.ceil(max(args.sizes) / NESTS_PER_PALLET)) + 2)
-    print(f"{len(site_list)} pallet sites of {NESTS_PER_PALLET} nests found in {time.perf_counter() - t:.1f} s: "
-          + ", ".join(f"({x:.0f}, {y:.0f}) mm at {a:.0f}°" for x, y, a in site_list))
+    print(split_line("sort_three", result, wall, len(result.parts), out.stat().st_size / 1e6), flush=True)
+
+    print(f"\n{head}")
+    first = None  # (size, its per-part costs)
     for n in args.sizes:
-        job = write_project(folder / f"sort_{n}", n, site_list)
+        pallets = floor_cell(n)
+        job = write_project(folder / f"sort_{n}", n, pallets, args.capture, args.rule)
         out = folder / f"sort_{n}.mcap"
+        probe = CompileProbe()
         try:
-            result, wall = timed_run(job, out, False, args.seed)
-        except CellInputError as e:  # e.g. more parts than the sites found have nests
+            result, wall = timed_run(job, out, False, args.seed, probe)
+        except CellInputError as e:  # e.g. more parts than the cell has nests
             print(f"sort_{n:<7} not run: {str(e).splitlines()[-1]}")
             continue
         print(split_line(f"sort_{n}", result, wall, n, out.stat().st_size / 1e6))
+        per_part = {"wall": wall / n, "compile": result.timing.compile / n, "simulate": result.timing.simulate / n}
+        first = first or (n, per_part)
+        if first[0] != n:  # the peer: the smallest job of this run, per part
+            print(f"    per part × sort_{first[0]}: " + ", ".join(f"{k} {v / first[1][k]:.2f}" for k, v in per_part.items()))
+        print(f"    cell: {len(pallets)} pallets, {len(pallets) * NESTS_PER_PALLET} nests at x = "
+              + ", ".join(f"{x / 1e3:.2f}" for _, x in pallets) + " m")
+        for line in probe.lines(result.timing.compile):
+            print("    " + line)
+        print("    " + sim_line(result))
         failed = [p for p in result.parts if not p.success]
-        for p in failed[:5]:
+        for p in failed[:8]:
             print(f"    #{p.order} → {p.target or '—'}: {p.reason}")
-        if len(failed) > 5:
-            print(f"    ... and {len(failed) - 5} more")
+        if len(failed) > 8:
+            print(f"    ... and {len(failed) - 8} more")
+        sys.stdout.flush()
     if not args.keep:
         shutil.rmtree(folder, ignore_errors=True)
     return 0

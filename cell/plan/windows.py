@@ -13,8 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..model import ThrowModel
-from .convex import ConvexOptions, best_motion
+from ..model import ThrowModel, throw_constraints
+from .certificate import release_bound
+from .convex import ConvexOptions, best_motion, search_start_angle
 
 
 @dataclass(frozen=True)
@@ -53,6 +54,27 @@ def margin_at(model: ThrowModel, x: float, y: float, phi: float, ydot: float, op
     return best
 
 
+def feasible_at(model: ThrowModel, x: float, y: float, phi: float, ydot: float, options: ConvexOptions) -> bool:
+    """Whether any throw to (x, y, φ, ẏ) has a positive margin: :func:`margin_at` > 0, found cheaply.
+
+    A window's edge needs only the sign. A release whose certificate (the best
+    smallest margin any motion could have at the release instant) is not
+    positive is out at once. The monotone start-angle search on
+    its coarse grid is a small part of what :func:`best_motion` may do (a
+    finer grid, then wind-ups, when the monotone optimum is not certified);
+    as soon as it finds a positive margin for some release the answer is yes.
+    """
+    roots = [r for r in model.releases([x, y, phi, ydot]) if r.feasible]
+    # no motion at all (wind-ups included) beats the bound at the release instant: where it is not positive,
+    # that release is out; this decides most ẏ just outside a window without a single solve
+    roots = [r for r in roots
+             if release_bound(throw_constraints(model, float(r.u[2])), float(r.u[0]), float(r.u[1])).upper_bound > 0]
+    for root in roots:
+        if search_start_angle(model, root.u, options, final=False).solution.smallest > 0:
+            return True
+    return any(best_motion(model, r.u, options, final=False)[0].solution.smallest > 0 for r in roots)
+
+
 def ydot_windows(
     model: ThrowModel, x: float, y: float, phi: float, step: float = 0.2, tol: float = 1e-3,
     options: ConvexOptions = ConvexOptions(),
@@ -78,7 +100,7 @@ def _edge(model, x, y, phi, v_out, v_in, tol, options) -> float:
     """Bisect between an infeasible and a feasible ẏ; returns the feasible end."""
     while abs(v_in - v_out) > tol:
         mid = 0.5 * (v_in + v_out)
-        if margin_at(model, x, y, phi, mid, options) > 0:
+        if feasible_at(model, x, y, phi, mid, options):
             v_in = mid
         else:
             v_out = mid

@@ -68,6 +68,7 @@ class RunOptions:
 
 
 IMAGE_GOALS = 12
+MISS_FACTOR = 3.0  # a learning that did not converge throws its best trial only within this × the landing tolerance
 
 
 @dataclass(eq=False)
@@ -181,11 +182,31 @@ class JobRun:
                                    details={"learning": run.reason, "learned": False, "faults": faults,
                                             "camera": _camera_totals(run)}, faults=tuple(faults))
             if not run.converged:
+                wild = self._wild(best)
+                if wild is not None:  # it would miss its nest: do not throw it into the parts already placed
+                    why = f"not thrown: learning did not converge ({run.reason}); {wild}"
+                    log.event("error", "verdict", f"#{goal.order} {goal.part}: {why}")
+                    return PartOutcome(**base, success=False, trials=len(run.trials), reason=why,
+                                       details={"learning": run.reason, "learned": False, "faults": faults,
+                                                "camera": _camera_totals(run)}, faults=tuple(faults))
                 log.event("warning", "learning", f"#{goal.order} {goal.part}: {run.reason}; throwing trial {best.index}'s plan"
                                                  + ("" if best.clean else " (its grasp was lost: no trial kept it)"))
             return self._production(goal, part, body, model, plant, best, run, base, targets, target_nominal, faults)
         finally:
             plant.close()
+
+    def _wild(self, best) -> str | None:
+        """Why the best trial of a learning that did not converge is too far off to throw (None: throw it).
+
+        Beyond ``MISS_FACTOR`` times the landing tolerance at the goal, the production throw would miss its
+        nest (and could knock parts already placed out of theirs): the part is not thrown.
+        """
+        e = best.error_measured
+        if e.position_m <= MISS_FACTOR * self.tol.position and e.phi_rad <= MISS_FACTOR * self.tol.angle:
+            return None
+        return (f"its best trial ({best.index}) ended {e.position_m * 1e3:.1f} mm and {np.degrees(e.phi_rad):.1f}° from the goal, "
+                f"more than {MISS_FACTOR:g}× the landing tolerance ({self.tol.position * 1e3:.1f} mm, "
+                f"{np.degrees(self.tol.angle):.1f}°)")
 
     def _log_trials(self, goal, part, body, model, plant, thrower, run) -> None:
         """Every trial in order: its throw (or its failed plan), its /learning record, a warning per issue."""

@@ -28,6 +28,7 @@ they are apart (vertex–edge pairs both ways), minus the penetration depth
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -35,6 +36,8 @@ from cell.model.flight import release_state
 
 TOL_M = 5e-5  # default agreement of the certified bound and the samples [m]
 REL_TOL = 0.02  # far bodies need less: tolerance grows to this fraction of their slack
+FAR_M = 0.05  # broad phase: a body this far beyond its requirement from the flight's boxes is not sampled [m]
+BROAD_SEGMENTS = 16  # ... boxes of the flight cut into this many pieces
 
 
 @dataclass(frozen=True)
@@ -48,12 +51,20 @@ class Body:
     required : float, m — the clearance the flight must keep from it (0: no contact).
     kind : str — ``obstacle`` (anything but the target), ``target`` (the target nest's pallet beyond its
         mouth), ``pocket`` (the target nest within its mouth) or ``mate`` (the part the throw mates with).
+    after : s — the body is there from this time after release on (the braked arm, once it has stopped).
     """
 
     name: str
     pieces: tuple[np.ndarray, ...]
     required: float
     kind: str = "obstacle"
+    after: float = 0.0
+
+    @cached_property
+    def box(self) -> np.ndarray:
+        """(2, 2) axis-aligned bounds [[x_min, y_min], [x_max, y_max]] [m]."""
+        points = np.concatenate([np.asarray(p, float) for p in self.pieces])
+        return np.stack([points.min(axis=0), points.max(axis=0)])
 
 
 @dataclass(frozen=True)
@@ -84,6 +95,22 @@ class Motion:
         """CoM velocities (n, 2) [m/s]."""
         return np.asarray(self.v0) + np.asarray(self.a) * np.asarray(t, float)[:, None]
 
+    def boxes(self, lo, hi) -> tuple[np.ndarray, np.ndarray]:
+        """(n, 2) lower and upper corners of the CoM's path on each interval [lo, hi] (exact: x, y are at most quadratic)."""
+        lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+        v0, a = np.asarray(self.v0), np.asarray(self.a)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            vertex = np.where(a != 0.0, -v0 / np.where(a != 0.0, a, 1.0), np.nan)  # where each coordinate turns
+        inside = (vertex[None, :] > lo[:, None]) & (vertex[None, :] < hi[:, None])
+        p_lo, _ = self.at(lo)
+        p_hi, _ = self.at(hi)
+        turn = np.asarray(self.p0) + v0 * vertex + 0.5 * a * vertex**2
+        low = np.minimum(p_lo, p_hi)
+        high = np.maximum(p_lo, p_hi)
+        low = np.where(inside, np.minimum(low, turn), low)
+        high = np.where(inside, np.maximum(high, turn), high)
+        return low, high
+
     def speed_bound(self, lo, hi) -> np.ndarray:
         """(n,) the largest CoM speed on each interval [lo, hi] (|v| is convex in t: it peaks at an end)."""
         return np.maximum(np.linalg.norm(self.velocity(lo), axis=1), np.linalg.norm(self.velocity(hi), axis=1))
@@ -96,7 +123,9 @@ class BodyClearance:
     ``distance`` is certified (no instant of the flight is closer), ``sampled``
     the smallest distance actually sampled (no more than ``tol`` above it, or
     2 % of the slack for far bodies), at ``time`` s after release.
-    Negative distances are penetration depths.
+    Negative distances are penetration depths. A body the broad phase finds
+    more than ``FAR_M`` beyond its requirement is not sampled: its ``distance``
+    is the broad phase's bound, ``sampled`` and ``time`` are NaN.
     """
 
     name: str
@@ -227,8 +256,15 @@ def sweep(pieces, motion: Motion, bodies, tol: float = TOL_M, initial: int = 32,
     T = float(motion.duration)
     out = []
     for body in bodies:
-        lo = np.linspace(0.0, T, initial + 1)[:-1]
-        hi = lo + T / initial
+        t0 = min(max(float(body.after), 0.0), T)
+        if t0 >= T:
+            continue  # the body appears only after the flight's end
+        far = _broad_bound(motion, body, t0, rho)
+        if far - body.required > FAR_M:
+            out.append(BodyClearance(body.name, body.kind, float(body.required), far, float("nan"), float("nan")))
+            continue
+        lo = np.linspace(t0, T, initial + 1)[:-1]
+        hi = lo + (T - t0) / initial
         # every interval evaluated so far: its ends and the bound on it
         all_lo, all_hi, all_lb = np.empty(0), np.empty(0), np.empty(0)
         best_d, best_t = np.inf, 0.0
@@ -257,6 +293,16 @@ def sweep(pieces, motion: Motion, bodies, tol: float = TOL_M, initial: int = 32,
         certified = float(min(all_lb.min(initial=np.inf), best_d))
         out.append(BodyClearance(body.name, body.kind, float(body.required), certified, best_d, best_t))
     return ClearanceReport(tuple(out))
+
+
+def _broad_bound(motion: Motion, body: Body, t0: float, rho: float) -> float:
+    """A lower bound on the distance [m] between the part (within ``rho`` of its CoM) and ``body`` on [t0, duration]:
+    the gap between the body's box and the boxes of the CoM's path, less ``rho``."""
+    edges = np.linspace(t0, motion.duration, BROAD_SEGMENTS + 1)
+    low, high = motion.boxes(edges[:-1], edges[1:])
+    box = body.box
+    gap = np.maximum(np.maximum(box[0] - high, low - box[1]), 0.0)  # (n, 2) per axis, 0 where they overlap
+    return float(np.linalg.norm(gap, axis=1).min()) - rho
 
 
 def _bounds(lo, hi, pieces, body, motion, rho) -> np.ndarray:

@@ -23,7 +23,7 @@ with ``feasible = False`` and a reason.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -33,6 +33,7 @@ from cell.plan.convex import ConvexOptions
 from cell.plan.windows import margin_at
 
 from .assign import assign
+from .braked_arm import BrakedArm
 from .clearance import ClearanceReport, Motion, sweep
 from .job import Arrival, JobSpec
 from .load import R_AP, PartSpec, throw_model
@@ -128,6 +129,7 @@ class _Context:
         self.job, self.options = job, options
         self.models: dict[tuple[str, str], ThrowModel] = {}
         self.arm: dict[tuple, object] = {}
+        self.braked: dict[tuple[str, str], BrakedArm] = {}
 
     @property
     def cap(self) -> float:
@@ -139,6 +141,13 @@ class _Context:
         if key not in self.models:
             self.models[key] = throw_model(self.job.layout, part, pose)
         return self.models[key]
+
+    def braked_arm(self, part: PartSpec, pose: str) -> BrakedArm:
+        """The arm after a release of this part, a body every flight keeps the job's margin from."""
+        key = (part.name, pose)
+        if key not in self.braked:
+            self.braked[key] = BrakedArm.of(self.job.layout, self.model(part, pose), self.job.margin)
+        return self.braked[key]
 
     def arm_windows(self, part: PartSpec, pose: str, x: float, y: float, phi: float):
         key = (part.name, pose, round(x, 12), round(y, 12), round(phi, 12))
@@ -161,7 +170,7 @@ def _windows(ctx: _Context, part, pose, goal, bodies, coarse: bool) -> tuple[Pro
     o = ctx.options
     x, y, phi = goal
     prober = Prober(ctx.model(part, pose), flying_pieces(part, pose), bodies, x, y, phi,
-                    tol=5e-4 if coarse else o.probe_tol)
+                    tol=5e-4 if coarse else o.probe_tol, arm=ctx.braked_arm(part, pose))
     gw = goal_windows(prober, ctx.arm_windows(part, pose, x, y, phi),
                       step=o.score_step if coarse else o.ydot_step, edge_tol=o.score_edge_tol if coarse else o.edge_tol)
     return prober, gw
@@ -194,7 +203,7 @@ def solve_goal(ctx: _Context, order: int, arrival: Arrival, part: PartSpec, plac
         rel = result.release
         u = (rel.theta, rel.theta_dot, rel.radius, rel.flight_time)
         motion = Motion.flight(u, model.d, model.gravity)
-        report = sweep(flying_pieces(part, pose), motion, bodies, tol=o.final_tol)
+        report = sweep(flying_pieces(part, pose), motion, prober.bodies_for(u), tol=o.final_tol)
         if report.clear:
             note = "" if v == ydot else f" (moved to {v:.3f} m/s, where the planner finds a clear throw)"
             return ThrowGoal(**base, ydot=v, clearance=report, plan=result, why=why + note, vx=motion.v0[0])
@@ -250,6 +259,7 @@ def _sort(ctx: _Context) -> list[ThrowGoal]:
             if rule is not None:
                 scores[a, j] = _score(ctx, arrival, nest, rule, cache)
     struck = np.zeros_like(scores, bool)
+    solved: dict[tuple, ThrowGoal] = {}
     while True:
         plan_ = assign(np.where(struck, -np.inf, scores))
         goals, placed, blocked = [], [], None
@@ -262,7 +272,12 @@ def _sort(ctx: _Context) -> list[ThrowGoal]:
             part = job.parts[arrival.part]
             rule = _rules_for(job, arrival, nest)
             here = held_in(part, nest, nest.name)
-            goal = solve_goal(ctx, a + 1, arrival, part, here, job.scene.bodies(job.margin, nest, placed), rule.rule("clear"))
+            # a restart solves the throws before the struck pair again, in the same cell: reuse them
+            key = (arrival.part, arrival.pose, nest.name, tuple(p.name for p in placed))
+            if key not in solved:
+                solved[key] = solve_goal(ctx, a + 1, arrival, part, here, job.scene.bodies(job.margin, nest, placed),
+                                         rule.rule("clear"))
+            goal = replace(solved[key], order=a + 1)
             if not goal.feasible and placed and np.isfinite(np.where(struck, -np.inf, scores)[a]).sum() > 1:
                 blocked = (a, j)  # clear in the empty cell, not now: an earlier part may be in the way; try another nest
                 break

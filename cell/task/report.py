@@ -49,7 +49,7 @@ def goal_to_dict(g: ThrowGoal) -> dict:
                          if c and any(b.kind == "obstacle" for b in c.bodies) else None),
         "target_clearance_m": _num(min(b.slack for b in target_bodies)) if target_bodies else None,
         "bodies": [{"name": b.name, "kind": b.kind, "required_m": b.required, "distance_m": _num(b.distance),
-                    "time_s": b.time} for b in c.bodies] if c else [],
+                    "time_s": _num(b.time)} for b in c.bodies] if c else [],
     }
 
 

@@ -32,6 +32,7 @@ from cell.model import ThrowModel
 from cell.plan import YdotWindows, ydot_windows
 from cell.plan.convex import ConvexOptions, best_motion
 
+from .braked_arm import BrakedArm
 from .clearance import ClearanceReport, Motion, sweep
 
 ARM = "arm"
@@ -94,8 +95,9 @@ class Prober:
     """Sweeps the flight to (x, y, φ, ẏ) of one part against fixed bodies; remembers what it tried."""
 
     def __init__(self, model: ThrowModel, pieces, bodies, x: float, y: float, phi: float, tol: float = 2e-4,
-                 options: ConvexOptions = ConvexOptions()):
+                 options: ConvexOptions = ConvexOptions(), arm: BrakedArm | None = None):
         self.model, self.pieces, self.bodies = model, tuple(pieces), tuple(bodies)
+        self.arm = arm  # the arm after each release, swept with the fixed bodies (None: not counted)
         self.goal = (float(x), float(y), float(phi))
         self.tol, self.options = tol, options
         self.seen: dict[float, Probe] = {}
@@ -111,6 +113,10 @@ class Prober:
                   for i, r in enumerate(roots)]
         return roots[max(scored)[1]].u
 
+    def bodies_for(self, u) -> tuple:
+        """What the flight of release u must clear: the fixed bodies and the arm braked after it."""
+        return self.bodies if self.arm is None else (*self.bodies, self.arm.body(u))
+
     def __call__(self, ydot: float) -> Probe:
         ydot = float(ydot)
         if ydot not in self.seen:
@@ -118,7 +124,7 @@ class Prober:
             probe = Probe(ydot, None, None)
             if u is not None:
                 motion = Motion.flight(u, self.model.d, self.model.gravity)
-                probe = Probe(ydot, u, sweep(self.pieces, motion, self.bodies, tol=self.tol), motion.v0[0])
+                probe = Probe(ydot, u, sweep(self.pieces, motion, self.bodies_for(u), tol=self.tol), motion.v0[0])
             self.seen[ydot] = probe
         return self.seen[ydot]
 
