@@ -32,6 +32,23 @@ picks that window for some nests: run with ``--rule clear`` to see it).
 
 The generated project (layout, job files, the block) is written to a temporary folder (``--keep DIR`` keeps it
 there instead), so nothing in the repository changes.
+
+What grows with the work, and why (measured 2026-12-12, 2 cores, nothing else running)
+------------------------------------------------------------------------------------
+All 3, 9 and 27 blocks placed; per part 8.4, 6.8 and 5.0 s of wall time (0.80× and 0.60× the 3-block job).
+
+* The compile is most of it, and it is scoring: every nest of the cell is scored once (identical blocks share
+  the scores), ~2.5–3.7 s each, most of it the planner's ẏ windows (the 0.2 m/s scan of every ẏ the arm can
+  reach, its edges bisected). It grows with the nests, not the parts: per part it falls as the spare nests
+  weigh less (2, 1.33, 1.11 nests per part).
+* Solving each throw grows with the bodies its flight is swept against (5, 10, 25 on average: the pallets and
+  every block placed before it): 0.68, 0.91, 1.11 s per throw. The broad phase keeps it well below linear
+  (the cost per body and sweep falls from 3.0 to 1.3 ms: far pallets and blocks are not sampled).
+* Simulation per part grows 2.6× (0.20 → 0.50 s): the steps per throw are flat (~2,200 at 0.5 ms: the
+  flight, 600 ms of landing and the motion), the wall time per step is not — 22, 28, 48 µs — because every
+  trial's world holds the whole cell as it is at that goal's turn (10 pallets and up to 26 blocks in the
+  largest), and PyBullet's collision detection grows with them.
+* Learning, logging and planning per part are flat (3.0–3.9 trials per part; log 0.28–0.36 s, 1.4–1.6 MB).
 """
 
 from __future__ import annotations
