@@ -28,13 +28,14 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from cell.model import ThrowModel
-from cell.plan import PlanResult, plan, ydot_windows
+from cell.plan import PlanResult, plan, reset_caches, ydot_windows
 from cell.plan.convex import ConvexOptions
 from cell.plan.windows import margin_at
 
 from .assign import assign
 from .braked_arm import BrakedArm
 from .clearance import ClearanceReport, Motion, sweep
+from .fork_map import fork_map
 from .job import Arrival, JobSpec
 from .load import R_AP, PartSpec, throw_model
 from .planar import project
@@ -56,6 +57,9 @@ class CompileOptions:
     # the static pass that scores (part, nest) pairs for the assignment looks more coarsely
     score_step: float = 0.1
     score_edge_tol: float = 5e-3
+    # processes that score the nests: a fixed number, not the machine's cores, so that a compile gives the same
+    # numbers to the last bit on any machine (1: in this process)
+    workers: int = 2
 
 
 @dataclass(frozen=True)
@@ -247,12 +251,41 @@ def _score(ctx: _Context, arrival: Arrival, nest: Nest, rule, cache: dict) -> fl
     return cache[key]
 
 
+def _score_all(ctx: _Context) -> dict:
+    """Every (arrival kind, nest) score the assignment will look up, on every core (see :mod:`.fork_map`).
+
+    Returns the cache :func:`_score` reads; the planner's ẏ windows computed on the way come back too, into
+    ``ctx.arm``, for the throws that use them.
+    """
+    job = ctx.job
+    todo: dict[tuple, tuple] = {}
+    for arrival in job.feed:
+        for nest in job.scene.nests:
+            rule = _rules_for(job, arrival, nest)
+            if rule is not None:
+                todo.setdefault((arrival.part, arrival.pose, nest.name), (arrival, nest, rule))
+
+    def one(item):
+        arrival, nest, rule = item
+        before = set(ctx.arm)
+        value = _score(ctx, arrival, nest, rule, {})
+        return value, {k: v for k, v in ctx.arm.items() if k not in before}
+
+    cache: dict = {}
+    scored = fork_map(one, list(todo.values()), ctx.options.workers, chunk_start=reset_caches)
+    for key, (value, arm) in zip(todo, scored):
+        cache[key] = value
+        for k, v in arm.items():
+            ctx.arm.setdefault(k, v)
+    return cache
+
+
 def _sort(ctx: _Context) -> list[ThrowGoal]:
     job = ctx.job
     nests = job.scene.nests
     feed = job.feed
     scores = np.full((len(feed), len(nests)), -np.inf)
-    cache: dict = {}
+    cache = _score_all(ctx)
     for a, arrival in enumerate(feed):
         for j, nest in enumerate(nests):
             rule = _rules_for(job, arrival, nest)
