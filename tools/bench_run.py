@@ -1,6 +1,7 @@
 """Benchmark `cell run` (issue 6): the sorting demo end to end and its split, and how the cost grows with the work.
 
-Run: ``python tools/bench_run.py [--sizes 3 9 27] [--seed 0] [--capture physics|ideal] [--rule vertical|clear] [--keep DIR]``
+Run: ``python tools/bench_run.py [--sizes 3 9 27] [--seed 0] [--capture physics|ideal] [--rule vertical|clear] [--workers N]
+[--keep DIR]``
 (~6 min on 2 cores; the timings are noisy on shared cores, the counts are not).
 
 What is measured
@@ -35,20 +36,22 @@ there instead), so nothing in the repository changes.
 
 What grows with the work, and why (measured 2026-12-12, 2 cores, nothing else running)
 ------------------------------------------------------------------------------------
-All 3, 9 and 27 blocks placed; per part 8.4, 6.8 and 5.0 s of wall time (0.80× and 0.60× the 3-block job).
+All 3, 9 and 27 blocks placed; per part 5.5, 4.5 and 3.4 s of wall time (0.82× and 0.61× the 3-block job);
+``sort_three`` 6.2 s.
 
-* The compile is most of it, and it is scoring: every nest of the cell is scored once (identical blocks share
-  the scores), ~2.5–3.7 s each, most of it the planner's ẏ windows (the 0.2 m/s scan of every ẏ the arm can
-  reach, its edges bisected). It grows with the nests, not the parts: per part it falls as the spare nests
-  weigh less (2, 1.33, 1.11 nests per part).
-* Solving each throw grows with the bodies its flight is swept against (5, 10, 25 on average: the pallets and
-  every block placed before it): 0.68, 0.91, 1.11 s per throw. The broad phase keeps it well below linear
-  (the cost per body and sweep falls from 3.0 to 1.3 ms: far pallets and blocks are not sampled).
-* Simulation per part grows 2.6× (0.20 → 0.50 s): the steps per throw are flat (~2,200 at 0.5 ms: the
-  flight, 600 ms of landing and the motion), the wall time per step is not — 22, 28, 48 µs — because every
-  trial's world holds the whole cell as it is at that goal's turn (10 pallets and up to 26 blocks in the
-  largest), and PyBullet's collision detection grows with them.
-* Learning, logging and planning per part are flat (3.0–3.9 trials per part; log 0.28–0.36 s, 1.4–1.6 MB).
+* The compile is most of it, and most of the compile is scoring: every nest of the cell is scored once
+  (identical blocks share the scores), 2.5–4.2 s of a worker each on two workers, most of it the planner's ẏ
+  windows (``--workers 1``: 56 of the 77 s of scoring for 27 blocks; the 0.2 m/s scan of every ẏ the arm can
+  reach, then its edges bisected, where releases that need a wind-up cost ~1 s a probe). It grows with the
+  nests, not the parts: per part it falls as the spare nests weigh less (2, 1.33, 1.11 nests per part).
+* Solving each throw grows with the bodies its flight is swept against (6, 12, 26 on average: the pallets and
+  every block placed before it), but slowly — 0.65, 0.96, 0.95 s per throw — because the broad phase keeps far
+  bodies from being sampled (the cost per body and sweep falls from 2.8 to 0.9 ms).
+* Simulation per part grows 2.5× (0.19 → 0.46 s): the steps per throw are flat (~2,200 at 0.5 ms: the motion,
+  the flight and 600 ms of landing), the wall time per step is not — 22, 28, 48 µs — because every trial's world
+  holds the whole cell as it is at that goal's turn (10 pallets and up to 26 blocks in the largest), and
+  PyBullet's collision detection grows with them.
+* Learning, logging and planning per part are flat (3.0–3.9 trials per part; log 0.28–0.33 s, 1.4–1.6 MB).
 """
 
 from __future__ import annotations
@@ -111,49 +114,56 @@ def write_project(folder: Path, n_parts: int, pallets, capture: str = "physics",
 
 
 class CompileProbe:
-    """Wall time and calls of the compiler's steps, and the bodies each scan and sweep checks, for one ``with``."""
+    """Wall time and calls of the compiler's steps, and the bodies each scan and sweep checks, for one ``with``.
 
-    def __init__(self):
+    The nests are scored on ``workers`` forked processes, where these probes do not reach: the scoring is timed
+    as a whole, and what is inside it is counted only with ``workers=1`` (``--workers 1``).
+    """
+
+    def __init__(self, workers: int):
+        self.workers = workers
         self.t = defaultdict(float)
         self.n = defaultdict(int)
         self.bodies = defaultdict(int)
 
     @contextlib.contextmanager
     def active(self):
+        import dataclasses
+
         import cell.task.compile as comp
         import cell.task.ydot as ydot
 
         saved = []
 
-        def wrap(module, name, slot, count_bodies=False):
+        def wrap(module, name, slot, count_bodies=False, count=None):
             fn = getattr(module, name)
 
             def probe(*args, **kwargs):
-                # compile._windows(ctx, part, pose, goal, bodies, coarse): the scoring pass's scan, or a throw's fine one
-                coarse = args[5] if len(args) > 5 else kwargs.get("coarse")
-                where = ("score_scan" if coarse else "solve_scan") if slot == "windows" else slot
                 t = time.perf_counter()
+                out = None
                 try:
-                    return fn(*args, **kwargs)
+                    out = fn(*args, **kwargs)
+                    return out
                 finally:
-                    self.t[where] += time.perf_counter() - t
-                    self.n[where] += 1
+                    self.t[slot] += time.perf_counter() - t
+                    self.n[slot] += 1 if count is None else count(out)
                     if count_bodies:
-                        self.bodies[where] += len(args[2] if len(args) > 2 else kwargs["bodies"])
-                    elif slot == "windows":
-                        self.bodies[where] += len(args[4])
+                        self.bodies[slot] += len(args[2] if len(args) > 2 else kwargs["bodies"])
 
             saved.append((module, name, fn))
             setattr(module, name, probe)
 
-        wrap(comp, "_score", "score")
-        wrap(comp, "_windows", "windows")
+        compile_job = comp.compile_job
+        saved.append((comp, "compile_job", compile_job))
+        comp.compile_job = lambda job, options=comp.CompileOptions(): compile_job(
+            job, dataclasses.replace(options, workers=self.workers))
+        wrap(comp, "_score_all", "score", count=lambda cache: len(cache or ()))
         wrap(comp, "solve_goal", "solve")
         wrap(comp, "assign", "assign")
         wrap(comp, "ydot_windows", "arm_windows")
         wrap(comp, "plan", "plan")
-        wrap(ydot, "sweep", "sweep_probe", count_bodies=True)
-        wrap(comp, "sweep", "sweep_final", count_bodies=True)
+        wrap(ydot, "sweep", "sweep", count_bodies=True)
+        wrap(comp, "sweep", "sweep", count_bodies=True)
         try:
             yield self
         finally:
@@ -162,21 +172,18 @@ class CompileProbe:
 
     def lines(self, compile_s: float) -> list[str]:
         t, n, b = self.t, self.n, self.bodies
-        sweeps = n["sweep_probe"] + n["sweep_final"]
-        bodies = b["sweep_probe"] + b["sweep_final"]
-        t_sweep = t["sweep_probe"] + t["sweep_final"]
 
-        def per(k, slot=None):
-            return t[slot or k] / max(n[k], 1)
+        def per(k):
+            return t[k] / max(n[k], 1)
 
+        where = "in this process" if self.workers == 1 else "in this process, the throws only"
         return [
-            f"compile {compile_s:6.1f} s = scoring {t['score']:6.1f} s ({n['score_scan']} nests scanned, {per('score_scan', 'score'):4.2f} s "
-            f"each, against {b['score_scan'] / max(n['score_scan'], 1):4.1f} bodies; {n['score']} (part, nest) pairs looked up)"
-            f" + solving {t['solve']:6.1f} s ({n['solve']} throws, {per('solve'):4.2f} s each, against "
-            f"{b['solve_scan'] / max(n['solve_scan'], 1):4.1f} bodies on average), restarts {max(n['assign'] - 1, 0)}",
-            f"        inside: arm windows {n['arm_windows']} × {per('arm_windows'):4.2f} s = {t['arm_windows']:5.1f} s, "
-            f"clearance sweeps {sweeps} × {bodies / max(sweeps, 1):4.1f} bodies = {t_sweep:5.1f} s "
-            f"({t_sweep / max(bodies, 1) * 1e3:4.1f} ms per body), plans {n['plan']} = {t['plan']:5.1f} s",
+            f"compile {compile_s:6.1f} s = scoring {t['score']:6.1f} s ({n['score']} nests on {self.workers} worker(s), "
+            f"{t['score'] * self.workers / max(n['score'], 1):4.2f} s of a worker each) + solving {t['solve']:6.1f} s "
+            f"({n['solve']} throws, {per('solve'):4.2f} s each), restarts {max(n['assign'] - 1, 0)}",
+            f"        {where}: arm windows {n['arm_windows']} × {per('arm_windows'):4.2f} s = {t['arm_windows']:5.1f} s, "
+            f"clearance sweeps {n['sweep']} × {b['sweep'] / max(n['sweep'], 1):4.1f} bodies = {t['sweep']:5.1f} s "
+            f"({t['sweep'] / max(b['sweep'], 1) * 1e3:4.1f} ms per body), plans {n['plan']} = {t['plan']:5.1f} s",
         ]
 
 
@@ -216,6 +223,7 @@ def main() -> int:
     ap.add_argument("--capture", choices=("physics", "ideal"), default="physics",
                     help="the generated layout's landing model (default: physics, as the paper cell)")
     ap.add_argument("--rule", choices=("vertical", "clear"), default="vertical", help="the generated jobs' ẏ rule")
+    ap.add_argument("--workers", type=int, default=2, help="processes that score nests (1: in this process, and probed)")
     ap.add_argument("--keep", metavar="DIR", help="write the generated projects here and keep them")
     args = ap.parse_args()
     folder = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench_run_"))
@@ -231,7 +239,7 @@ def main() -> int:
         pallets = floor_cell(n)
         job = write_project(folder / f"sort_{n}", n, pallets, args.capture, args.rule)
         out = folder / f"sort_{n}.mcap"
-        probe = CompileProbe()
+        probe = CompileProbe(args.workers)
         try:
             result, wall = timed_run(job, out, False, args.seed, probe)
         except CellInputError as e:  # e.g. more parts than the cell has nests
