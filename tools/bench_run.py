@@ -48,7 +48,7 @@ All 3, 9 and 27 blocks placed; per part 5.5, 4.5 and 3.4 s of wall time (0.82× 
   every block placed before it), but slowly — 0.65, 0.96, 0.95 s per throw — because the broad phase keeps far
   bodies from being sampled (the cost per body and sweep falls from 2.8 to 0.9 ms).
 * Simulation per part grows 2.5× (0.19 → 0.46 s): the steps per throw are flat (~2,200 at 0.5 ms: the motion,
-  the flight and 600 ms of landing), the wall time per step is not — 22, 28, 48 µs — because every trial's world
+  the flight and 600 ms of landing), the wall time per step is not — 20, 26, 44 µs — because every trial's world
   holds the whole cell as it is at that goal's turn (10 pallets and up to 26 blocks in the largest), and
   PyBullet's collision detection grows with them.
 * Learning, logging and planning per part are flat (3.0–3.9 trials per part; log 0.28–0.33 s, 1.4–1.6 MB).
