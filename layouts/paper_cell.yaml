@@ -14,7 +14,8 @@ arm:
   viscous_friction_Nms: 0.05    # assumed: not stated in the paper
   thrower_plate: {thickness_mm: 4, radius_min_mm: 100, radius_max_mm: 300}   # the thin plate under the part; sets the throwing radius (thickness assumed)
   stoppers: {height_mm: 2}
-# The simulated plant (read only by cell.sim, never by the planners): how the world differs from the
+# The simulated plant (read only by cell.sim, never by the planners; the compiler reads release.brake_fraction, the
+# controller's braking, to know where the arm stops after a release): how the world differs from the
 # nominal model above. Every value here is a deliberate mismatch; all keys are optional (these are the defaults).
 plant:
   time_step_ms: 0.5             # integrator step, at most 0.5 ms (at 1/240 s the part sinks into the stopper, thin walls tunnel)

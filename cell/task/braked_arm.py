@@ -12,7 +12,9 @@ it is a static body — the main plate and, around the throwing radius, the
 thin plate and the stoppers on it — where it stopped, which
 :meth:`BrakedArm.stop` finds by integrating the nominal arm (inertia,
 torque–speed curve, viscous friction, gravity of the arm alone) from the
-planned release. The plant's arm stops a little short of that: it lags the
+planned release, braking at the layout's ``plant.release.brake_fraction``
+(the one value of the plant section the compiler reads: it is what the
+controller is told to do, not a mismatch of the world). The plant's arm stops a little short of that: it lags the
 plan at the release and its joint friction is larger (the paper's throw:
 0.462 rad against the nominal 0.482, 15 % of the 0.136 rad it brakes
 through). So the body covers every angle of the last ``SHORT`` of the

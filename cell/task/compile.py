@@ -252,7 +252,7 @@ def _score(ctx: _Context, arrival: Arrival, nest: Nest, rule, cache: dict) -> fl
 
 
 def _score_all(ctx: _Context) -> dict:
-    """Every (arrival kind, nest) score the assignment will look up, on every core (see :mod:`.fork_map`).
+    """Every (arrival kind, nest) score the assignment will look up, on the compile's workers (:mod:`.fork_map`).
 
     Returns the cache :func:`_score` reads; the planner's ẏ windows computed on the way come back too, into
     ``ctx.arm``, for the throws that use them.
