@@ -217,17 +217,19 @@ def search_windup(model: ThrowModel, release_u, options: ConvexOptions = ConvexO
 
 
 def best_motion(model: ThrowModel, release_u, options: ConvexOptions = ConvexOptions(), final: bool = True,
-                deadline: Deadline = NO_DEADLINE):
+                deadline: Deadline = NO_DEADLINE, mono: StartAngleSearch | None = None):
     """The monotone optimum, or a wind-up when the monotone motion is not certified optimal.
 
     Returns (search, certificate). A wind-up is searched only when the
     monotone optimum's smallest margin is more than ``certified_gap`` below
     the release-instant bound: then a motion that swings back first may do
-    better (θ̇ < 0 is outside the monotone program).
+    better (θ̇ < 0 is outside the monotone program). ``mono``: the monotone
+    search with these options and ``final``, when the caller has it already.
     """
     cons = throw_constraints(model, float(release_u[2]))
     cert = release_bound(cons, float(release_u[0]), float(release_u[1]))
-    mono = search_start_angle(model, release_u, options, final, cons, deadline=deadline)
+    if mono is None:
+        mono = search_start_angle(model, release_u, options, final, cons, deadline=deadline)
     if cert.upper_bound - mono.solution.smallest <= options.certified_gap:
         return mono, cert
     fine = search_start_angle(model, release_u, options, final, cons, grid_size=options.search_grid_fine, deadline=deadline)

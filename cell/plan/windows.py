@@ -69,10 +69,13 @@ def feasible_at(model: ThrowModel, x: float, y: float, phi: float, ydot: float, 
     # that release is out; this decides most ẏ just outside a window without a single solve
     roots = [r for r in roots
              if release_bound(throw_constraints(model, float(r.u[2])), float(r.u[0]), float(r.u[1])).upper_bound > 0]
+    monos = []
     for root in roots:
-        if search_start_angle(model, root.u, options, final=False).solution.smallest > 0:
+        mono = search_start_angle(model, root.u, options, final=False)
+        if mono.solution.smallest > 0:
             return True
-    return any(best_motion(model, r.u, options, final=False)[0].solution.smallest > 0 for r in roots)
+        monos.append(mono)
+    return any(best_motion(model, r.u, options, final=False, mono=m)[0].solution.smallest > 0 for r, m in zip(roots, monos))
 
 
 def ydot_windows(

@@ -25,6 +25,7 @@ r (1 − cos(δ/2)), 35 µm at the plate's end, inside any margin).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,14 +62,18 @@ class BrakedArm:
     def stop(self, theta: float, theta_dot: float) -> tuple[float, float]:
         """(time after release [s], angle [rad]) at which the arm braking from (θ_t, θ̇_t) comes to rest."""
         arm, g = self.model.arm, self.model.gravity
+        # plain floats in the loop (it runs for every ẏ probe): ξ(|θ̇|) = min_k (a_k + b_k |θ̇|)
+        lines = [(float(a), float(b)) for a, b in zip(*arm.torque_curve.pieces())]
+        brake, b_visc, J = self.brake_fraction, arm.viscous_friction, arm.inertia
+        gu, gv = g * arm.first_moment_u, g * arm.first_moment_v
 
         def accel(th, w):
-            tau = -self.brake_fraction * float(arm.torque_curve(abs(w))) * np.sign(w) - arm.viscous_friction * w
-            tau -= g * (arm.first_moment_u * np.cos(th) - arm.first_moment_v * np.sin(th))
-            return tau / arm.inertia
+            limit = min(a + b * abs(w) for a, b in lines)
+            tau = -brake * math.copysign(limit, w) - b_visc * w - (gu * math.cos(th) - gv * math.sin(th))
+            return tau / J
 
         th, w, t = float(theta), float(theta_dot), 0.0
-        direction = np.sign(w)
+        direction = math.copysign(1.0, w) if w else 0.0
         while w * direction > 0.0 and t < 2.0:
             a = accel(th, w)
             w_next = w + a * STEP_S
