@@ -2,7 +2,7 @@
 
 Run: ``python tools/bench_run.py [--sizes 3 9 27] [--seed 0] [--capture physics|ideal] [--rule vertical|clear] [--workers N]
 [--keep DIR]``
-(~6 min on 2 cores; the timings are noisy on shared cores, the counts are not).
+(~4 min on 2 cores; the timings move by ~10 % between runs, the counts do not).
 
 What is measured
 ----------------
@@ -36,22 +36,22 @@ there instead), so nothing in the repository changes.
 
 What grows with the work, and why (measured 2026-12-12, 2 cores, nothing else running)
 ------------------------------------------------------------------------------------
-All 3, 9 and 27 blocks placed; per part 5.5, 4.5 and 3.4 s of wall time (0.82× and 0.61× the 3-block job);
-``sort_three`` 6.2 s.
+All 3, 9 and 27 blocks placed; per part 5.9, 4.5 and 3.6 s of wall time (0.75× and 0.61× the 3-block job);
+``sort_three`` 6.2–6.8 s.
 
 * The compile is most of it, and most of the compile is scoring: every nest of the cell is scored once
-  (identical blocks share the scores), 2.5–4.2 s of a worker each on two workers, most of it the planner's ẏ
-  windows (``--workers 1``: 56 of the 77 s of scoring for 27 blocks; the 0.2 m/s scan of every ẏ the arm can
+  (identical blocks share the scores), 2.5–4.5 s of a worker each on two workers, most of it the planner's ẏ
+  windows (``--workers 1``: 55 of the 76 s of scoring for 27 blocks, 1.98× the 38 s on two; the 0.2 m/s scan of every ẏ the arm can
   reach, then its edges bisected, where releases that need a wind-up cost ~1 s a probe). It grows with the
   nests, not the parts: per part it falls as the spare nests weigh less (2, 1.33, 1.11 nests per part).
 * Solving each throw grows with the bodies its flight is swept against (6, 12, 26 on average: the pallets and
-  every block placed before it), but slowly — 0.65, 0.96, 0.95 s per throw — because the broad phase keeps far
-  bodies from being sampled (the cost per body and sweep falls from 2.8 to 0.9 ms).
-* Simulation per part grows 2.5× (0.19 → 0.46 s): the steps per throw are flat (~2,200 at 0.5 ms: the motion,
-  the flight and 600 ms of landing), the wall time per step is not — 20, 26, 44 µs — because every trial's world
+  every block placed before it), but slowly — 0.72, 0.93, 1.06 s per throw — because the broad phase keeps far
+  bodies from being sampled (the cost per body and sweep falls from 3.1 to 1.0 ms).
+* Simulation per part grows 2.6× (0.20 → 0.53 s): the steps per throw are flat (~2,200 at 0.5 ms: the motion,
+  the flight and 600 ms of landing), the wall time per step is not — 22, 26, 50 µs — because every trial's world
   holds the whole cell as it is at that goal's turn (10 pallets and up to 26 blocks in the largest), and
   PyBullet's collision detection grows with them.
-* Learning, logging and planning per part are flat (3.0–3.9 trials per part; log 0.28–0.33 s, 1.4–1.6 MB).
+* Learning, logging and planning per part are flat (3.0–3.9 trials per part; log 0.29–0.36 s, 1.4–1.6 MB).
 """
 
 from __future__ import annotations
