@@ -19,6 +19,8 @@ OUTCOME = {"part": (str,), "target": (str, None), "success": (bool,), "trials": 
            "reason": (str, None), "order": (int, None)}
 FINAL_ERROR = {"position_mm": (float,), "phi_deg": (float,)}
 SUMMARY = {"success": (bool,)}  # the wall time is in the timing metadata
+# the log leaves optional values out; --json shows them as `cell run --json` does, null
+RUN_PART_OPTIONAL = {"final_error": None, "collision": None, "reason": None}
 
 
 def summarise(path) -> dict:
@@ -36,7 +38,7 @@ def summarise(path) -> dict:
         t["count"] += 1
         t["last_s"] = m.log_time / 1e9
         if m.topic == "/outcome":
-            outcome = checked(m, OUTCOME)
+            outcome = {**RUN_PART_OPTIONAL, **checked(m, OUTCOME)}
             if outcome.get("final_error") is not None:
                 checked(LogMessage(m.topic, m.schema, m.encoding, m.log_time, outcome["final_error"]), FINAL_ERROR)
             outcomes.append(outcome)

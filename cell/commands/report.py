@@ -38,6 +38,7 @@ GRASP = {"order": (int,), "throw": (str,), **{k: (float, None) for k in
 LEARNING = {"order": (int,), "part": (str,), "trial": (int,), "error_measured": (dict, None), "error_true": (dict, None)}
 ERROR = {"position_mm": (float,), "phi_deg": (float,), "ydot_mps": (float,)}
 OUTCOME = {"order": (int,), "part": (str,), "target": (str, None)}
+SCENE_TOPICS = ("/scene/cell", "/scene/flights", "/scene")  # /scene: logs written before the scene was split
 
 
 def collect(path) -> dict:
@@ -49,7 +50,7 @@ def collect(path) -> dict:
     grasp = defaultdict(lambda: defaultdict(list))
     learning = defaultdict(list)
     boxes, flights, names = [], {}, {}
-    for m in iter_log(path, topics=["/arm/state", "/arm/grasp", "/learning", "/scene", "/outcome"]):
+    for m in iter_log(path, topics=["/arm/state", "/arm/grasp", "/learning", *SCENE_TOPICS, "/outcome"]):
         if m.topic == "/arm/state":
             msg = checked(m, ARM_STATE)
             a = arm[msg["order"]][msg["throw"]]
@@ -63,7 +64,7 @@ def collect(path) -> dict:
             g = grasp[msg["order"]]
             g["t"].append(m.log_time / 1e9)
             for k in ("N_model", "M_A_model", "M_B_model", "N_plant", "M_A_plant", "M_B_plant"):
-                g[k].append(np.nan if msg.get(k) is None else msg[k])  # missing or null: not measured
+                g[k].append(np.nan if msg.get(k) is None else msg[k])  # left out: not measured
         elif m.topic == "/learning":
             msg = checked(m, LEARNING)
             for key in ("error_measured", "error_true"):
@@ -71,7 +72,9 @@ def collect(path) -> dict:
                     checked(LogMessage(m.topic, m.schema, m.encoding, m.log_time, msg[key]), ERROR)
             learning[msg["order"]].append(msg)
             names[msg["order"]] = msg["part"]
-        elif m.topic == "/scene":
+        elif m.topic in SCENE_TOPICS:
+            if m.topic == "/scene/flights":  # each message is the whole state of its topic: the last one holds them all
+                flights.clear()
             try:
                 _scene(m.message, boxes, flights)
             except (AttributeError, IndexError, ValueError, TypeError) as e:

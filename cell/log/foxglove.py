@@ -82,10 +82,16 @@ def entity(t_ns: int, frame_id: str, entity_id: str, cubes=(), meshes=(), lines=
     return e
 
 
-def scene_update(entities=(), deletions=(), t_ns: int = 0) -> SceneUpdate:
-    """Entities to add or replace, and ids of entities to delete."""
+def scene_update(entities=(), deletions=(), t_ns: int = 0, clear: bool = False) -> SceneUpdate:
+    """Entities to add or replace, and ids of entities to delete; ``clear``: first delete all the topic shows.
+
+    The viewer applies the deletions before the entities, so ``clear`` makes
+    the message the topic's whole state.
+    """
     u = SceneUpdate()
     u.entities.extend(entities)
+    if clear:
+        u.deletions.append(SceneEntityDeletion(timestamp=stamp(t_ns), type=SceneEntityDeletion.Type.ALL))
     for entity_id in deletions:
         u.deletions.append(SceneEntityDeletion(timestamp=stamp(t_ns), type=SceneEntityDeletion.Type.MATCHING_ID, id=entity_id))
     return u

@@ -74,7 +74,9 @@ def _no_surrogates(value) -> None:
 
 
 def checked(message: LogMessage, spec: dict[str, tuple]) -> dict:
-    """``message``'s JSON object, its keys checked against ``spec`` (key → allowed types; ``None`` in them: may be null).
+    """``message``'s JSON object, its keys checked against ``spec`` (key → allowed types; ``None`` in them: may be missing).
+
+    ``cell run`` leaves optional values out of its payloads (Foxglove's parser has no null); a null is taken as missing.
 
     ``float`` admits whole numbers too, never booleans, and only finite ones of at
     most MAX_NUMBER in magnitude. Raises LogError naming the topic, time and key.

@@ -3,8 +3,12 @@
 Protobuf channels carry a ``foxglove.*`` message class; their schema is the
 class's FileDescriptorSet, registered under its full name (``foxglove.SceneUpdate``).
 JSON channels carry a JSON Schema (encoding ``jsonschema``) named after the
-payload (``cell.ArmState``). Times are nanoseconds on the run's one simulated
-clock; each channel's timestamps must not go backwards (checked here).
+payload (``cell.ArmState``), which must be one Foxglove's loader parses
+(checked when the channel is made, :mod:`cell.log.conformance`); a key whose
+value is None is left out of the message (the loader has no null: an
+optional value is an optional key), and a None anywhere else is refused.
+Times are nanoseconds on the run's one simulated clock; each channel's
+timestamps must not go backwards (checked here).
 
 Safe against failure: a background thread flushes what was written to disk
 every ``flush_interval_s`` of wall time (1 s) — whether or not the run writes
@@ -32,6 +36,7 @@ from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
 
+from .conformance import parse_json_schema
 from .schemas import JSON_SCHEMAS
 
 
@@ -74,6 +79,17 @@ def interrupts_between_records():
             signal.signal(sig, handler)
 
 
+def without_nulls(value):
+    """``value`` with every dict key whose value is None left out, recursively; ValueError for a None in a list."""
+    if isinstance(value, dict):
+        return {k: v if isinstance(v, (float, int, str)) else without_nulls(v) for k, v in value.items() if v is not None}
+    if isinstance(value, (list, tuple)):
+        if any(v is None for v in value):
+            raise ValueError("a list item is None: an optional value in a list must be an object with an optional key")
+        return [v if isinstance(v, (float, int, str)) else without_nulls(v) for v in value]
+    return value
+
+
 class LogExistsError(FileExistsError):
     """The output file exists and overwriting it was not allowed."""
 
@@ -93,6 +109,19 @@ def _descriptor_set(message_class) -> bytes:
 
     add(message_class.DESCRIPTOR.file)
     return out.SerializeToString()
+
+
+def _payload(payload: dict, topic: str) -> dict:
+    try:
+        return without_nulls(payload)
+    except ValueError as e:
+        raise ValueError(f"{topic}: {e}") from None
+
+
+def _schema_data(schema: dict, name: str) -> bytes:
+    """The schema record of a JSON channel, once Foxglove's parser is known to take it (SchemaError if not)."""
+    parse_json_schema(schema, name)
+    return json.dumps(schema, allow_nan=False).encode()
 
 
 class McapLog:
@@ -179,12 +208,14 @@ class McapLog:
             self._add(topic, channel, t_ns, data)
 
     def write_json(self, topic: str, schema_name: str, payload: dict, t_ns: int) -> None:
-        """A JSON object on ``topic`` at ``t_ns``; ``schema_name`` is a key of :data:`JSON_SCHEMAS`."""
+        """A JSON object on ``topic`` at ``t_ns``; ``schema_name`` is a key of :data:`JSON_SCHEMAS`.
+
+        Keys whose value is None are left out (see the module docstring).
+        """
         schema = JSON_SCHEMAS[schema_name]
-        data = json.dumps(payload, allow_nan=False, ensure_ascii=False).encode()
+        data = json.dumps(_payload(payload, topic), allow_nan=False, ensure_ascii=False).encode()
         with self._writing():
-            channel = self._channel(topic, schema_name, "jsonschema",
-                                    lambda: json.dumps(schema, allow_nan=False).encode(), "json")
+            channel = self._channel(topic, schema_name, "jsonschema", lambda: _schema_data(schema, schema_name), "json")
             self._add(topic, channel, t_ns, data)
 
     # ------------------------------------------------------------------ the rest

@@ -4,15 +4,33 @@ Every throw (learning trial or production) is one segment of the run's
 clock: the plant's clock of that throw (0 when the part is put on the arm)
 shifted to where the previous segment ended, plus a short pause. Within a
 segment each channel is written in time order, so no channel's time ever
-goes backwards. Topics:
+goes backwards.
+
+**The scene at any time.** A viewer that seeks (Foxglove, Lichtblick) clears
+its 3-D scene and shows the latest message of each topic at or before the
+new time (``getBackfillMessages``: one message per topic, read backwards
+from the seek time), plus every transform up to it (``/tf`` is preloaded).
+So the scene is split by how it changes, and every message of a scene topic
+is that topic's whole state (a delete-all, then every entity), the same
+whether it is reached by playing or by seeking: ``/scene/cell`` (pallets,
+conveyor, obstacles, fixtures) once at t = 0 — the latest message of its
+topic at every t, never re-sent; ``/scene/arm`` per throw (the arm's plates
+for that throw's placement); ``/scene/parts`` whenever a part enters or
+leaves the cell; ``/scene/flights`` as a throw's flights are known. Bodies
+that move are ``frame_locked`` to their frame (``arm``, ``part/<n>``,
+``fixture/<name>``), and every ``/tf`` message carries every frame, so even
+the latest ``/tf`` message alone places everything. Topics:
 
 =====================  ========================  ==========================================
-/scene                 foxglove.SceneUpdate      cell, arm per throw, parts (meshes), flights
-/tf                    foxglove.FrameTransforms  world → arm, world → part/<n>, fixtures, camera
+/scene/cell            foxglove.SceneUpdate      pallets, conveyor, obstacles, fixtures (t = 0)
+/scene/arm             foxglove.SceneUpdate      the arm of the current throw (frame ``arm``)
+/scene/parts           foxglove.SceneUpdate      every part in the cell (meshes, frame ``part/<n>``)
+/scene/flights         foxglove.SceneUpdate      this throw's planned / fitted / true flights, production flights
+/tf                    foxglove.FrameTransforms  world → arm, part/<n>, fixture/<name>, camera: all in every message
 /events                foxglove.Log              starts, collisions, verdicts, warnings
 /camera/image          foxglove.CompressedImage  the camera's view (JPEG), ``image_rate_hz``
 /arm/state             cell.ArmState             θ, θ̇, τ, θ_ref, θ̇_ref, τ limit, every plant step
-/arm/grasp             cell.Grasp                N, M_A, M_B: nominal model vs plant contacts
+/arm/grasp             cell.Grasp                N, M_A, M_B and grasp margins: nominal model vs plant contacts
 /plan                  cell.Plan                 each plan (samples, margins, release, certificate)
 /camera/markers        cell.CameraFrame          marker observations
 /camera/fit            cell.CameraFit            the ballistic fit and measured goal state
@@ -41,6 +59,8 @@ from .render import Renderer, arm_polygon
 GAP_S = 0.2  # s of run clock between two throws
 TF_EVERY = 8  # plant steps between frame transforms (250 Hz at 0.5 ms)
 GRASP_EVERY = 4  # plant steps between grasp samples (500 Hz)
+SCENE_CELL, SCENE_ARM, SCENE_PARTS, SCENE_FLIGHTS = "/scene/cell", "/scene/arm", "/scene/parts", "/scene/flights"
+PLANNED, FITTED, TRUE = (0.2, 0.4, 1.0, 1.0), (0.1, 0.7, 0.2, 1.0), (0.9, 0.3, 0.1, 0.8)  # flight colours
 
 
 def _z(z) -> dict | None:
@@ -53,6 +73,33 @@ def _num(x) -> float | None:
     return float(x) if x is not None and np.isfinite(x) else None
 
 
+def _coefs(c) -> list[float] | None:
+    """A fit's coefficients, or None (left out) when the fit has none."""
+    c = np.asarray(c, float)
+    return c.tolist() if c.size and np.all(np.isfinite(c)) else None
+
+
+def plan_payload(plan, model) -> dict:
+    """The plan as /plan carries it: the `cell plan --json` object with its lists of optional numbers as objects."""
+    d = plan_to_dict(plan, model, wall_clock=False)
+    d["solver"]["start_objectives"] = [{"objective": v} for v in d["solver"]["start_objectives"]]
+    if "start_search" in d:
+        s = d["start_search"]
+        d["start_search"] = [{"theta": t, "objective": v} for t, v in zip(s["theta"], s["objective"])]
+    return d
+
+
+def goal_payload(g: dict) -> dict:
+    """A compiled goal as /job/goals carries it: the `cell compile --json` goal, its windows as {lo, hi} objects."""
+    out = {k: v for k, v in g.items() if k not in ("ydot_window", "ydot_window_bounds", "arm_ydot_window", "bounded_by")}
+    out["ydot_window"] = [{"lo": lo, "hi": hi, "below": below, "above": above}
+                          for (lo, hi), (below, above) in zip(g["ydot_window"], g["ydot_window_bounds"])]
+    out["arm_ydot_window"] = [{"lo": lo, "hi": hi} for lo, hi in g["arm_ydot_window"]]
+    if len(g["bounded_by"]) == 2:
+        out["bounded_by"] = {"below": g["bounded_by"][0], "above": g["bounded_by"][1]}
+    return out
+
+
 class RunLogger:
     """Writes a run to a :class:`cell.log.McapLog`; keeps the run's clock and the time spent logging and rendering."""
 
@@ -63,7 +110,11 @@ class RunLogger:
         self.wall_log = 0.0
         self.wall_render = 0.0
         self.renderer: Renderer | None = None
-        self._parts_shown: set[int] = set()
+        self._frames_now: dict[str, tuple] = {}  # child frame → (parent, position, quaternion): every /tf carries all
+        self._parts: dict[int, object] = {}  # order → the part's entity, for every part in the cell
+        self._produced: set[int] = set()  # orders thrown for real (they stay where they land)
+        self._kept_flights: dict[int, object] = {}  # order → the true flight of its production throw
+        self._flights: dict[str, object] = {}  # this throw's flights by kind
 
     # ------------------------------------------------------------------ basics
     def event(self, level: str, name: str, text: str) -> None:
@@ -76,6 +127,16 @@ class RunLogger:
         self.log.write_json(topic, schema, payload, self.clock if t_ns is None else t_ns)
         self.wall_log += time.perf_counter() - w
 
+    def _tf(self, t_ns: int, **moved) -> None:
+        """One /tf message at ``t_ns`` with every frame, after setting ``moved`` (child → (parent, p, q))."""
+        self._frames_now.update(moved)
+        transforms = [(parent, child, p, q) for child, (parent, p, q) in self._frames_now.items()]
+        self.log.write_proto("/tf", fx.frame_transforms(t_ns, transforms), t_ns)
+
+    def _scene(self, topic: str, entities, t_ns: int) -> None:
+        """The whole state of one scene topic: delete what it showed, then every entity it shows now."""
+        self.log.write_proto(topic, fx.scene_update(entities, clear=True, t_ns=t_ns), t_ns)
+
     # ------------------------------------------------------------------ the cell
     def cell(self, statics, fixtures) -> None:
         """The static cell at t = 0: ``statics`` (StaticBody), ``fixtures`` (name, part spec, WorldPose)."""
@@ -86,15 +147,15 @@ class RunLogger:
             rgba = colours.get(body.kind, scene3d.STEEL)
             cubes = [fx.cube(b.center, b.quat, [2 * h for h in b.half_extents], rgba) for b in body.boxes]
             entities.append(fx.entity(0, "world", f"{body.kind}/{body.name}", cubes=cubes, metadata={"kind": body.kind}))
-        transforms = [("world", "camera", (0.0, -1.5, 0.1), frames.quaternion_from_matrix(
-            np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])))]
+        frames_at_0 = {"camera": ("world", (0.0, -1.5, 0.1), frames.quaternion_from_matrix(
+            np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]])))}
         for name, part, where in fixtures:
             v, f = scene3d.part_mesh(part)
             entities.append(fx.entity(0, f"fixture/{name}", f"fixture/{name}", meshes=[fx.triangles(v, f, scene3d.FIXTURE)],
                                       frame_locked=True, metadata={"kind": "fixture", "part": part.name}))
-            transforms.append(("world", f"fixture/{name}", where.p, where.quat))
-        self.log.write_proto("/tf", fx.frame_transforms(0, transforms), 0)
-        self.log.write_proto("/scene", fx.scene_update(entities), 0)
+            frames_at_0[f"fixture/{name}"] = ("world", where.p, where.quat)
+        self._tf(0, **frames_at_0)
+        self._scene(SCENE_CELL, entities, 0)
         self.wall_log += time.perf_counter() - w
         if self.images:
             for body in statics:
@@ -105,7 +166,15 @@ class RunLogger:
 
     def goals(self, compiled, goal_dicts) -> None:
         for g in goal_dicts:
-            self.json("/job/goals", "cell.CompiledGoal", {"goal": g})
+            self.json("/job/goals", "cell.CompiledGoal", goal_payload(g))
+
+    def goal_done(self, outcome) -> None:
+        """A goal is over: a part never thrown for real leaves the cell (its trials were put back on the arm)."""
+        if outcome.order in self._parts and outcome.order not in self._produced:
+            w = time.perf_counter()
+            del self._parts[outcome.order]
+            self._scene(SCENE_PARTS, list(self._parts.values()), self.clock)
+            self.wall_log += time.perf_counter() - w
 
     # ------------------------------------------------------------------ a throw
     def throw(self, *, order, label, part, body, model, plan, command, record, frames_seen=None, fit=None,
@@ -117,7 +186,7 @@ class RunLogger:
         ns = lambda t: t0 + int(round(float(t) * 1e9))  # noqa: E731 (plant clock → run clock)
         who = {"part": part.name, "order": order, "throw": label}
         self._scene_for_throw(order, part, record, plan, model, t0)
-        self.log.write_json("/plan", "cell.Plan", {**who, "virtual_goal": _z(virtual_goal), "plan": plan_to_dict(plan, model, wall_clock=False)}, t0)
+        self.log.write_json("/plan", "cell.Plan", {**who, "virtual_goal": _z(virtual_goal), "plan": plan_payload(plan, model)}, t0)
         self._arm(who, record, command, ns)
         self._grasp(who, record, command, model, ns)
         self._frames(order, record, ns)
@@ -125,13 +194,14 @@ class RunLogger:
             rejected = fit.rejected if fit is not None and fit.rejected is not None else ()
             for i, (t_after, pts) in enumerate(zip(frames_seen.t, frames_seen.points)):
                 outliers = np.flatnonzero(rejected[i]).tolist() if len(rejected) else []  # markers the fit rejected
+                points = [{"x": x, "y": y} for x, y in pts.tolist()]
                 self.log.write_json("/camera/markers", "cell.CameraFrame",
-                                    {**who, "t_after_release": float(t_after), "points": pts.tolist(), "outliers": outliers},
+                                    {**who, "t_after_release": float(t_after), "points": points, "outliers": outliers},
                                     ns(record.release_time + t_after))
         t_fit = record.release_time + plan.release.flight_time
         if fit is not None:
             self._fit(who, order, fit, frames_seen, true_z, ns(t_fit))
-        self._true_flight(order, record, ns(record.t[-1]))
+        self._true_flight(order, label, record, ns(record.t[-1]))
         for c in contacts:
             self.log.write_json("/contacts", "cell.Contact", {**who, **c}, ns(record.release_time + c["start_after_release"]))
         self.wall_log += time.perf_counter() - w
@@ -143,25 +213,30 @@ class RunLogger:
         """A trial whose plan failed (nothing thrown): its plan, with the reason, at the current clock."""
         who = {"part": part.name, "order": order, "throw": label}
         w = time.perf_counter()
-        payload = {**who, "virtual_goal": _z(virtual_goal), "plan": plan_to_dict(plan, model, wall_clock=False)}
+        payload = {**who, "virtual_goal": _z(virtual_goal), "plan": plan_payload(plan, model)}
         self.log.write_json("/plan", "cell.Plan", payload, self.clock)
         self.wall_log += time.perf_counter() - w
 
     def _scene_for_throw(self, order, part, record, plan, model, t0) -> None:
         boxes = scene3d.arm_boxes(self.spec, record.placement)
         arm = fx.entity(t0, "arm", "arm", cubes=[fx.cube(c, fx.IDENTITY, s, rgba) for c, s, rgba in boxes], frame_locked=True)
-        entities = [arm]
-        if order not in self._parts_shown:
-            self._parts_shown.add(order)
+        self._scene(SCENE_ARM, [arm], t0)
+        if order not in self._parts:
             v, f = scene3d.part_mesh(part)
-            entities.append(fx.entity(t0, f"part/{order}", f"part/{order}", meshes=[fx.triangles(v, f, scene3d.PART)],
-                                      frame_locked=True, metadata={"part": part.name, "order": order}))
+            self._parts[order] = fx.entity(0, f"part/{order}", f"part/{order}", meshes=[fx.triangles(v, f, scene3d.PART)],
+                                           frame_locked=True, metadata={"part": part.name, "order": order})
+            self._scene(SCENE_PARTS, list(self._parts.values()), t0)
         rel = plan.release
         t = np.linspace(0.0, rel.flight_time, 60)
         states = flight_states([rel.theta, rel.theta_dot, rel.radius, rel.flight_time], model.d, model.gravity, t)
-        entities.append(fx.entity(t0, "world", f"flight/{order}/planned",
-                                  lines=[fx.line_strip(frames.plane_to_world(states[:, :2]), (0.2, 0.4, 1.0, 1.0))]))
-        self.log.write_proto("/scene", fx.scene_update(entities), t0)
+        self._flights = {"planned": fx.entity(t0, "world", f"flight/{order}/planned",
+                                              lines=[fx.line_strip(frames.plane_to_world(states[:, :2]), PLANNED)])}
+        self._scene_flights(order, t0)
+
+    def _scene_flights(self, order, t_ns) -> None:
+        """This throw's flights and the production flights of the parts before it."""
+        kept = [e for o, e in self._kept_flights.items() if o != order]
+        self._scene(SCENE_FLIGHTS, kept + list(self._flights.values()), t_ns)
 
     def _arm(self, who, record, command, ns) -> None:
         t = record.t
@@ -195,47 +270,57 @@ class RunLogger:
         N = record.force_plate[ks]
         moment = record.moment_plate[ks] if record.moment_plate is not None else None
         res = model.part
+        mg = res.mass * model.gravity
+        scale = {"N": mg, "M_A": -mg * res.l_A, "M_B": mg * res.l_B}  # the planner's normalised slacks: > 0 holds
         for j, k in enumerate(ks):
             m_a = m_b = None
             if moment is not None:  # loads at A and B from the centre of pressure: M_A = −F_B (l_A + l_B), M_B = F_A (l_A + l_B)
                 m_a, m_b = float(moment[j] - N[j] * res.l_A), float(N[j] * res.l_B + moment[j])
+            model_q = {"N": float(q["N"][j]), "M_A": float(q["M_A"][j]), "M_B": float(q["M_B"][j])}
+            plant_q = {"N": float(N[j]), "M_A": m_a, "M_B": m_b}
             self.log.write_json("/arm/grasp", "cell.Grasp", {
-                **who, "N_model": float(q["N"][j]), "M_A_model": float(q["M_A"][j]), "M_B_model": float(q["M_B"][j]),
-                "N_plant": float(N[j]), "M_A_plant": m_a, "M_B_plant": m_b}, ns(record.t[k]))
+                **who, "N_model": model_q["N"], "M_A_model": model_q["M_A"], "M_B_model": model_q["M_B"],
+                "N_plant": plant_q["N"], "M_A_plant": m_a, "M_B_plant": m_b,
+                **{f"margin_{g}": model_q[g] / scale[g] for g in scale},
+                **{f"margin_{g}_plant": None if plant_q[g] is None else plant_q[g] / scale[g] for g in scale}},
+                ns(record.t[k]))
 
     def _frames(self, order, record, ns) -> None:
         child = f"part/{order}"
         for k in range(0, record.t.size, TF_EVERY):
             arm_q = frames.quaternion_from_matrix(frames.rotation_world(float(record.theta[k])))
             part_q = frames.quaternion_from_matrix(record.R_WP[k])
-            msg = fx.frame_transforms(ns(record.t[k]), [("world", "arm", (0.0, 0.0, 0.0), arm_q),
-                                                        ("world", child, record.position_W[k], part_q)])
-            self.log.write_proto("/tf", msg, ns(record.t[k]))
+            self._tf(ns(record.t[k]), arm=("world", (0.0, 0.0, 0.0), arm_q), **{child: ("world", record.position_W[k], part_q)})
 
     def placed_frame(self, order, where) -> None:
         """The part's frame where it rests (published when it is placed, or moved by a later throw)."""
-        self.log.write_proto("/tf", fx.frame_transforms(self.clock, [("world", f"part/{order}", where.p, where.quat)]), self.clock)
+        w = time.perf_counter()
+        self._tf(self.clock, **{f"part/{order}": ("world", where.p, where.quat)})
+        self.wall_log += time.perf_counter() - w
 
     def _fit(self, who, order, fit, frames_seen, true_z, t_ns) -> None:
         self.log.write_json("/camera/fit", "cell.CameraFit", {
             **who, "ok": bool(fit.ok), "reason": fit.reason, "frames": int(fit.n_frames),
             "dropped": int(frames_seen.dropped if frames_seen is not None else 0),
             "measured": _z(fit.z), "measured_std": _z(fit.z_std), "true": _z(true_z),
-            "coef_x": [_num(c) for c in fit.coef_x], "coef_y": [_num(c) for c in fit.coef_y],
-            "coef_phi": [_num(c) for c in fit.coef_phi], "gravity_fit": _num(fit.gravity),
+            "coef_x": _coefs(fit.coef_x), "coef_y": _coefs(fit.coef_y),
+            "coef_phi": _coefs(fit.coef_phi), "gravity_fit": _num(fit.gravity),
             "residual_m": _num(fit.residual_rms), "markers": int(fit.markers), "outliers": int(fit.outliers),
             "disturbed_frames": int(fit.disturbed_frames), "noise_m": _num(fit.noise)}, t_ns)
         if fit.ok and frames_seen is not None and frames_seen.t.size:
             t = np.linspace(float(frames_seen.t[0]), fit.flight_time, 40)
             pts = frames.plane_to_world(fit.pose_at(t)[:, :2])
-            self.log.write_proto("/scene", fx.scene_update([fx.entity(t_ns, "world", f"flight/{order}/fitted",
-                                                                      lines=[fx.line_strip(pts, (0.1, 0.7, 0.2, 1.0))])]), t_ns)
+            self._flights["fitted"] = fx.entity(t_ns, "world", f"flight/{order}/fitted", lines=[fx.line_strip(pts, FITTED)])
+            self._scene_flights(order, t_ns)
 
-    def _true_flight(self, order, record, t_ns) -> None:
+    def _true_flight(self, order, label, record, t_ns) -> None:
         i = record.release_index
         pts = record.position_W[i::10]
-        self.log.write_proto("/scene", fx.scene_update([fx.entity(t_ns, "world", f"flight/{order}/true",
-                                                                  lines=[fx.line_strip(pts, (0.9, 0.3, 0.1, 0.8), 0.001)])]), t_ns)
+        self._flights["true"] = fx.entity(t_ns, "world", f"flight/{order}/true", lines=[fx.line_strip(pts, TRUE, 0.001)])
+        if label == "production":
+            self._produced.add(order)
+            self._kept_flights[order] = self._flights["true"]
+        self._scene_flights(order, t_ns)
 
     def _images(self, order, label, part, body, record, placed, ns) -> None:
         w = time.perf_counter()

@@ -133,6 +133,7 @@ class JobRun:
         for goal in goals:
             self.progress("goal", goal=goal, total=len(goals))
             self.outcomes[goal.order] = self.throw_goal(goal)
+            self.logger.goal_done(self.outcomes[goal.order])
             self.progress("done", goal=goal, outcome=self.outcomes[goal.order])
         return [self.outcomes[g.order] for g in goals]
 
@@ -348,7 +349,8 @@ def _trial_dict(goal, trial, run) -> dict:
     e = trial.error_measured
     return {"part": goal.part, "order": goal.order, "throw": f"trial {trial.index}", "trial": trial.index,
             "goal": state_dict(run.goal), "virtual_goal": state_dict(trial.virtual_goal), "measured": state_dict(obs.measured if obs else None),
-            "true": state_dict(obs.true if obs else None), "error_measured": error_dict(e), "error_true": error_dict(trial.error_true),
+            "true": state_dict(obs.true if obs else None), "has_measurement": e is not None,
+            "error_measured": error_dict(e), "error_true": error_dict(trial.error_true),
             "grasp": obs.grasp if obs else None, "plan_status": trial.plan.status.value, "plan_reason": trial.plan.reason,
             "note": trial.note, "on_target": bool(trial.clean and e.within(run.options.tolerance)),
             "camera": _trial_camera(obs), "issues": [i.to_dict() for i in trial.issues]}
