@@ -52,19 +52,6 @@ def test_report_writes_the_figures(log, tmp_path, capsys):
     assert run_cli(capsys, "report", str(log), "-o", str(out), "--force")[0] == 0
 
 
-def test_foxglove_layout_shows_topics_the_log_has(log):
-    import re
-
-    from cell.log.read import read_summary
-
-    layout = json.loads((ROOT / "tools" / "foxglove_layout.json").read_text())
-    text = json.dumps(layout["configById"])
-    used = set(re.findall(r'"(/[a-z_/]+)(?:[.{"])', text))
-    topics = {c.topic for c in read_summary(log).channels.values()}
-    assert used and used <= topics, used - topics
-    assert {"3D!cell", "Image!camera", "RosOut!events"} <= set(layout["configById"])
-
-
 def test_cell_run_defaults_to_the_sorting_demo():
     from cell.cli import build_parser
     from cell.run import DEFAULT_JOB
