@@ -16,11 +16,15 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    from ..run.progress import Progress
     from ..task.compile import compile_job
     from ..task.job import load_job
     from ..task.report import format_table, job_to_dict
 
-    compiled = compile_job(load_job(args.job))
+    job = load_job(args.job)
+    with Progress(enabled=sys.stderr.isatty() and not args.json) as progress:  # nothing when not a terminal
+        progress("stage", text=f"compiling {job.name}")
+        compiled = compile_job(job, progress=progress)
     if args.json:
         print(json.dumps(job_to_dict(compiled), allow_nan=False, ensure_ascii=False))
     else:

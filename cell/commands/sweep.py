@@ -29,7 +29,7 @@ class _Progress:
     """A rich bar of samples done and the success rate so far; silent when not a TTY."""
 
     def __init__(self, enabled: bool):
-        self.enabled, self._bar, self._task = enabled, None, None
+        self.enabled, self._bar, self._task, self._stage = enabled, None, None, ""
 
     def __enter__(self):
         if self.enabled:
@@ -50,9 +50,13 @@ class _Progress:
         if self._bar is None:
             return
         if event == "stage":
-            self._bar.update(self._task, description=info["text"])
+            self._stage = info["text"]
+            self._bar.update(self._task, description=self._stage)
+        elif event == "compile":
+            what = "scoring nests" if info["step"] == "score" else "solving throws"
+            self._bar.update(self._task, total=info["total"], completed=info["done"], description=f"{self._stage}: {what}")
         elif event == "start":
-            self._bar.update(self._task, total=info["total"], description="sampling")
+            self._bar.reset(self._task, total=info["total"], description="sampling")
         elif event == "sample":
             done, ok = info["done"], info["successes"]
             self._bar.update(self._task, completed=done, description=f"sampling: {ok}/{done} succeeded")
@@ -63,8 +67,9 @@ def format_summary(result) -> str:
     lines = [f"{result.job}: {result.successes}/{result.samples} sampled plants succeeded — {100 * result.success_rate:.1f} % "
              f"(95 % CI {100 * lo:.1f}–{100 * hi:.1f} %, Clopper–Pearson)"
              + (f"; INTERRUPTED after {result.samples} of {result.requested}" if result.interrupted else "")]
-    rate = result.samples / result.wall_time_s * 60 if result.wall_time_s > 0 else math.nan
-    lines.append(f"{result.wall_time_s:.0f} s on {result.workers} worker(s): {rate:.1f} runs/min")
+    rate = result.samples / result.sampling_time_s * 60 if result.sampling_time_s > 0 else math.nan
+    lines.append(f"{result.wall_time_s:.0f} s in all; sampling {result.sampling_time_s:.0f} s on {result.workers} worker(s): "
+                 f"{rate:.1f} runs/min (the compile and the workers' start not counted)")
     for reason, count in result.failures.items():
         lines.append(f"  {count:>4} × {reason}")
     if result.faults_seen:

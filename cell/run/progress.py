@@ -1,17 +1,25 @@
-"""The live progress display of `cell run` on a terminal (rich); silent when not a TTY."""
+"""The live progress display of `cell run` and `cell compile` on a terminal (rich); silent when not a TTY.
+
+The compile is most of a short run's time: it shows each (part, nest) pair
+scored and each throw solved as it goes, then the run each throw and trial.
+"""
 
 from __future__ import annotations
 
 import math
 
+_STEPS = {"score": "scoring nests", "goal": "solving throws"}
+
 
 class Progress:
-    """A callable ``progress(event, **info)`` for :func:`cell.run.run_job`; a no-op unless ``enabled``."""
+    """A callable ``progress(event, **info)`` for :func:`cell.run.run_job` and ``compile_job``; a no-op unless ``enabled``."""
 
     def __init__(self, enabled: bool):
         self.enabled = enabled
         self._progress = None
         self._task = None
+        self._stage = ""
+        self._running = False
 
     def __enter__(self) -> Progress:
         if self.enabled:
@@ -33,9 +41,19 @@ class Progress:
             return
         bar, task = self._progress, self._task
         if event == "stage":
-            bar.update(task, description=info["text"])
+            self._stage = info["text"]
+            bar.update(task, description=self._stage)
+        elif event == "compile":
+            text = f"{self._stage}: {_STEPS[info['step']]}"
+            g = info.get("goal")
+            if g is not None:
+                text += f" (#{g.order} {g.part} → {g.target or '—'}{'' if g.feasible else ': no throw'})"
+            bar.update(task, total=info["total"], completed=info["done"], description=text)
         elif event == "goal":
             g = info["goal"]
+            if not self._running:  # the compile's count is done: count the throws from 0
+                self._running = True
+                bar.reset(task, total=info["total"])
             bar.update(task, total=info["total"], description=f"#{g.order} {g.part} → {g.target or '—'}: learning")
         elif event == "trial":
             g, t = info["goal"], info["trial"]

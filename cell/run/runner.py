@@ -92,7 +92,7 @@ def _run_job(job_path, out, options, force, progress, command_line) -> RunResult
         _attach_files(log, job)
         progress("stage", text=f"compiling {job.name}")
         t = time.perf_counter()
-        compiled = compile_job(job)
+        compiled = compile_job(job, progress=progress)
         t_compile = time.perf_counter() - t
         jr = JobRun(job, compiled, logger, options, progress)
         logger.spec = jr.spec

@@ -41,6 +41,7 @@ class SweepResult:
     faults_seen: dict[str, int] = field(default_factory=dict)  # fault kind → samples that met it (placed or not)
     associated: list = field(default_factory=list)  # Association, most associated with failure first
     wall_time_s: float = 0.0
+    sampling_time_s: float = 0.0  # from the first sample sent to the last result: the runs/min counts only this
     workers: int = 0
     interrupted: bool = False
 
@@ -52,6 +53,7 @@ class SweepResult:
         """The `cell sweep --json` object (the issue's keys first)."""
         return {"job": self.job, "samples": self.samples, "success_rate": self.success_rate, "ci95": list(self.ci95),
                 "results": self.results_path, "failures": self.failures, "wall_time_s": self.wall_time_s,
+                "sampling_time_s": self.sampling_time_s,
                 "requested": self.requested, "workers": self.workers, "interrupted": self.interrupted,
                 "faults_seen": self.faults_seen, "associated_with_failure": [a.to_dict() for a in self.associated]}
 
@@ -90,7 +92,7 @@ def run_sweep(job_path, samples: int, ranges: tuple[Range, ...], *, results_path
     progress("stage", text=f"compiling {job.name}")
     reset_caches()  # the same goals whatever this process solved before
     with one_blas_thread():  # as `cell compile` and `run_job` compile it
-        compiled = compile_job(job)
+        compiled = compile_job(job, progress=progress)
     params = draw(ranges, samples, seed)
     progress("stage", text="starting Dask workers" if not scheduler else f"connecting to {scheduler}")
     client, cluster = _client(scheduler, workers)
@@ -105,8 +107,10 @@ def run_sweep(job_path, samples: int, ranges: tuple[Range, ...], *, results_path
                       "scheduler": scheduler or "local"}
             out.write(json.dumps(header, allow_nan=False) + "\n")
             out.flush()
+            t_sampling = time.perf_counter()
             results, interrupted = _map(client, job, compiled, params, seed, out, progress)
-            summary = _summary(job.name, samples, results, path, n_workers, interrupted, wall0)
+            summary = _summary(job.name, samples, results, path, n_workers, interrupted, wall0,
+                               time.perf_counter() - t_sampling)
             out.write(json.dumps({"kind": "summary", **summary.to_dict()}, allow_nan=False) + "\n")
     finally:
         client.close()
@@ -145,9 +149,9 @@ def _map(client, job, compiled, params, seed, out, progress) -> tuple[list[dict]
     return sorted(results, key=lambda r: r["index"]), False
 
 
-def _summary(job_name, requested, results, path, workers, interrupted, wall0) -> SweepResult:
+def _summary(job_name, requested, results, path, workers, interrupted, wall0, sampling_s) -> SweepResult:
     ok = sum(r["success"] for r in results)
     seen = Counter(kind for r in results for kind in r.get("faults", {}))
     return SweepResult(job_name, len(results), requested, ok, success_interval(ok, len(results)), str(path),
                        failure_counts(results), dict(seen.most_common()), associations(results), time.perf_counter() - wall0,
-                       workers, interrupted)
+                       sampling_s, workers, interrupted)

@@ -129,8 +129,9 @@ class CompiledJob:
 class _Context:
     """What one compile shares: the job, options, and caches of models and of the planner's windows."""
 
-    def __init__(self, job: JobSpec, options: CompileOptions):
+    def __init__(self, job: JobSpec, options: CompileOptions, progress=None):
         self.job, self.options = job, options
+        self.progress = progress or (lambda *a, **k: None)  # progress("compile", step=, done=, total=, ...)
         self.models: dict[tuple[str, str], ThrowModel] = {}
         self.arm: dict[tuple, object] = {}
         self.braked: dict[tuple[str, str], BrakedArm] = {}
@@ -216,10 +217,15 @@ def solve_goal(ctx: _Context, order: int, arrival: Arrival, part: PartSpec, plac
     return ThrowGoal(**base, ydot=ydot, clearance=None, plan=None, why=why, reason=reason)
 
 
-def compile_job(job: JobSpec, options: CompileOptions = CompileOptions()) -> CompiledJob:
-    """The throw goals of a loaded job, in throwing order."""
+def compile_job(job: JobSpec, options: CompileOptions = CompileOptions(), progress=None) -> CompiledJob:
+    """The throw goals of a loaded job, in throwing order.
+
+    ``progress(event, **info)``, if given, is called as the compile goes: ``("compile", step="score", done=k,
+    total=n)`` after each (part, nest) pair is scored, ``("compile", step="goal", done=k, total=n, goal=ThrowGoal)``
+    after each throw is solved (a sorting job that re-assigns solves some throws again: ``done`` may go back).
+    """
     t0 = time.perf_counter()
-    ctx = _Context(job, options)
+    ctx = _Context(job, options, progress)
     goals = _sort(ctx) if job.data.sort is not None else _assemble(ctx)
     return CompiledJob(job.name, tuple(goals), time.perf_counter() - t0)
 
@@ -272,7 +278,14 @@ def _score_all(ctx: _Context) -> dict:
         return value, {k: v for k, v in ctx.arm.items() if k not in before}
 
     cache: dict = {}
-    scored = fork_map(one, list(todo.values()), ctx.options.workers, chunk_start=reset_caches)
+    count = [0]
+
+    def scored_one():
+        count[0] += 1
+        ctx.progress("compile", step="score", done=count[0], total=len(todo))
+
+    ctx.progress("compile", step="score", done=0, total=len(todo))
+    scored = fork_map(one, list(todo.values()), ctx.options.workers, chunk_start=reset_caches, on_item=scored_one)
     for key, (value, arm) in zip(todo, scored):
         cache[key] = value
         for k, v in arm.items():
@@ -300,6 +313,7 @@ def _sort(ctx: _Context) -> list[ThrowGoal]:
             j = plan_[a]
             if j is None:
                 goals.append(_unassigned(ctx, a, arrival, scores[a], nests, placed))
+                ctx.progress("compile", step="goal", done=len(goals), total=len(feed), goal=goals[-1])
                 continue
             nest = nests[j]
             part = job.parts[arrival.part]
@@ -315,6 +329,7 @@ def _sort(ctx: _Context) -> list[ThrowGoal]:
                 blocked = (a, j)  # clear in the empty cell, not now: an earlier part may be in the way; try another nest
                 break
             goals.append(goal)
+            ctx.progress("compile", step="goal", done=len(goals), total=len(feed), goal=goal)
             if goal.feasible:  # a part that cannot be thrown is not placed
                 placed.append(Placed(f"{part.name} in {nest.name}", part, here.X_WF, here.R_FP))
         if blocked is None:
@@ -354,6 +369,7 @@ def _assemble(ctx: _Context) -> list[ThrowGoal]:
         here = placed_on(part, target.X_WF, step.at, step.name)
         bodies = job.scene.bodies(job.margin, target, placed)
         goals.append(solve_goal(ctx, i + 1, arrival, part, here, bodies, step.rule("vertical")))
+        ctx.progress("compile", step="goal", done=len(goals), total=len(job.data.assemble), goal=goals[-1])
         targets[step.name] = here
         if goals[-1].feasible:
             placed.append(here)

@@ -17,6 +17,9 @@ group) is ignored in them, and the caller's interrupt ends the pool; each
 worker also asks the kernel to kill it when the caller dies (Linux), so a
 caller killed outright leaves no orphans. Where fork is missing (Windows),
 or for one worker or one item, the map runs in the caller, as it is.
+
+``on_item`` (optional) is called in the caller after each item is done, in
+the order items finish — for a progress display; it sees no results.
 """
 
 from __future__ import annotations
@@ -27,19 +30,36 @@ import signal
 from collections.abc import Callable, Sequence
 
 _PR_SET_PDEATHSIG = 1
-_JOB: tuple | None = None  # (fn, items, workers, chunk_start): what the forked workers find in their copy of the caller
+_JOB: tuple | None = None  # (fn, items, workers, chunk_start, done): what the forked workers find in their copy
 
 
-def fork_map(fn: Callable, items: Sequence, workers: int, chunk_start: Callable | None = None) -> list:
+def fork_map(fn: Callable, items: Sequence, workers: int, chunk_start: Callable | None = None,
+             on_item: Callable[[], None] | None = None) -> list:
     """``[fn(x) for x in items]`` on ``workers`` processes, in order (see the module docstring)."""
     global _JOB
     workers = min(workers, len(items))
+    tick = on_item or (lambda: None)
     if workers <= 1 or "fork" not in multiprocessing.get_all_start_methods():
-        return [fn(x) for x in items]
-    _JOB = (fn, items, workers, chunk_start)
+        out = []
+        for x in items:
+            out.append(fn(x))
+            tick()
+        return out
+    context = multiprocessing.get_context("fork")
+    done = context.SimpleQueue() if on_item is not None else None  # a worker puts None there after each item
+    _JOB = (fn, items, workers, chunk_start, done)
     try:
-        with multiprocessing.get_context("fork").Pool(workers, initializer=_worker_start) as pool:
-            chunks = pool.map(_run_chunk, range(workers), chunksize=1)
+        with context.Pool(workers, initializer=_worker_start) as pool:
+            pending = pool.map_async(_run_chunk, range(workers), chunksize=1)
+            while done is not None and not pending.ready():
+                pending.wait(0.1)
+                while not done.empty():
+                    done.get()
+                    tick()
+            chunks = pending.get()
+        while done is not None and not done.empty():
+            done.get()
+            tick()
     finally:
         _JOB = None
     out = [None] * len(items)
@@ -49,10 +69,15 @@ def fork_map(fn: Callable, items: Sequence, workers: int, chunk_start: Callable 
 
 
 def _run_chunk(k: int) -> list:
-    fn, items, workers, chunk_start = _JOB
+    fn, items, workers, chunk_start, done = _JOB
     if chunk_start is not None:
         chunk_start()
-    return [fn(x) for x in items[k::workers]]
+    out = []
+    for x in items[k::workers]:
+        out.append(fn(x))
+        if done is not None:
+            done.put(None)
+    return out
 
 
 def _worker_start() -> None:
