@@ -386,7 +386,7 @@ def test_a_slipping_part_in_a_job_is_a_reported_fault(paper_job, tmp_path):
     assert not [p for p in log["/plan"] if p["throw"] == "production"]
     assert outcome.details["faults"] == list(outcome.faults)  # as /outcome logs it
     learning = log["/learning"]
-    assert all(t["grasp"] == "slipped" and not t["on_target"] for t in learning if t["measured"] is not None)
+    assert all(t["grasp"] == "slipped" and not t["on_target"] for t in learning if "measured" in t)
     assert any("grasp_lost: slipped" in e for e in _events(log))
     # the virtual goals this plant asks for run out of reach: halved, reported, then learning stops
     assert K.VIRTUAL_GOAL_UNREACHABLE in kinds_seen

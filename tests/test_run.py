@@ -53,7 +53,8 @@ def test_log_decodes_with_foxglove_schemas_and_one_clock(paper_run):
     assert summary is not None and summary.statistics.message_count > 1000
     schemas = {s.name: s for s in summary.schemas.values()}
     channels = {c.topic: c for c in summary.channels.values()}
-    for topic, schema in {"/scene": "foxglove.SceneUpdate", "/tf": "foxglove.FrameTransforms", "/events": "foxglove.Log",
+    scene = {t: "foxglove.SceneUpdate" for t in ("/scene/cell", "/scene/arm", "/scene/parts", "/scene/flights")}
+    for topic, schema in {**scene, "/tf": "foxglove.FrameTransforms", "/events": "foxglove.Log",
                           "/camera/image": "foxglove.CompressedImage"}.items():
         assert schemas[summary.schemas[channels[topic].schema_id].name].encoding == "protobuf"
         assert summary.schemas[channels[topic].schema_id].name == schema
@@ -76,7 +77,7 @@ def test_log_decodes_with_foxglove_schemas_and_one_clock(paper_run):
                 parents[tr.child_frame_id].add(tr.parent_frame_id)
                 q = tr.rotation
                 assert abs(q.x**2 + q.y**2 + q.z**2 + q.w**2 - 1.0) < 1e-6  # set, unit
-        elif m.topic == "/scene":
+        elif m.topic.startswith("/scene/"):
             for e in m.message.entities:
                 frame_ids.add(e.frame_id)
                 for c in e.cubes:

@@ -111,6 +111,13 @@ def frame_transforms(t_ns: int, transforms) -> FrameTransforms:
     return out
 
 
+def frame_transforms_of(transforms) -> FrameTransforms:
+    """A FrameTransforms message of FrameTransform messages built before (copied in, each with its own time)."""
+    out = FrameTransforms()
+    out.transforms.extend(transforms)
+    return out
+
+
 def log_event(t_ns: int, level: str, name: str, message: str) -> Log:
     return Log(timestamp=stamp(t_ns), level=LEVELS[level], name=name, message=message)
 

@@ -88,7 +88,8 @@ _REPORT = _obj({"name": _str(), "group": _str(), "slack": _num(), "normalised": 
                ("name", "group", "slack", "normalised"))
 _PLAN = _obj({
     "status": _str(enum=("optimal", "infeasible", "solver_failed")), "feasible": _BOOL, "reason": _str(),
-    "method": _str(enum=("convex", "sqp")), "objective_name": _str(enum=("maxmin", "paper")), "objective": _num(),
+    "method": _str("convex or sqp (unknown: the planner raised)"), "objective_name": _str("maxmin or paper"),
+    "objective": _num(),
     "goal": _STATE,
     "release": _obj({k: _num() for k in ("theta", "theta_dot", "radius", "flight_time", "time")},
                     ("theta", "theta_dot", "radius", "flight_time", "time")),

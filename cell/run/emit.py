@@ -110,7 +110,7 @@ class RunLogger:
         self.wall_log = 0.0
         self.wall_render = 0.0
         self.renderer: Renderer | None = None
-        self._frames_now: dict[str, tuple] = {}  # child frame → (parent, position, quaternion): every /tf carries all
+        self._frames_now: dict[str, object] = {}  # child frame → its latest FrameTransform: every /tf carries all
         self._parts: dict[int, object] = {}  # order → the part's entity, for every part in the cell
         self._produced: set[int] = set()  # orders thrown for real (they stay where they land)
         self._kept_flights: dict[int, object] = {}  # order → the true flight of its production throw
@@ -128,10 +128,13 @@ class RunLogger:
         self.wall_log += time.perf_counter() - w
 
     def _tf(self, t_ns: int, **moved) -> None:
-        """One /tf message at ``t_ns`` with every frame, after setting ``moved`` (child → (parent, p, q))."""
-        self._frames_now.update(moved)
-        transforms = [(parent, child, p, q) for child, (parent, p, q) in self._frames_now.items()]
-        self.log.write_proto("/tf", fx.frame_transforms(t_ns, transforms), t_ns)
+        """One /tf message at ``t_ns`` with every frame, after setting ``moved`` (child → (parent, p, q)).
+
+        A frame that did not move keeps the transform (and the time) it was last set with.
+        """
+        update = fx.frame_transforms(t_ns, [(parent, child, p, q) for child, (parent, p, q) in moved.items()])
+        self._frames_now.update((tr.child_frame_id, tr) for tr in update.transforms)
+        self.log.write_proto("/tf", fx.frame_transforms_of(self._frames_now.values()), t_ns)
 
     def _scene(self, topic: str, entities, t_ns: int) -> None:
         """The whole state of one scene topic: delete what it showed, then every entity it shows now."""
@@ -251,12 +254,12 @@ class RunLogger:
         theta, theta_dot, tau, tf, lim = (a.tolist() for a in (record.theta, record.theta_dot, record.tau,
                                                                record.tau_friction, np.asarray(tau_limit, float)))
         for k in range(n):
-            before = k < i_rel
             phase = "settle" if settle[k] else ("motion" if moving[k] else "brake")
-            self.log.write_json("/arm/state", "cell.ArmState", {
-                **who, "theta": theta[k], "theta_dot": theta_dot[k], "tau": tau[k],
-                "theta_ref": th_ref[k] if before else None, "theta_dot_ref": w_ref[k] if before else None,
-                "tau_limit": lim[k], "tau_friction": tf[k], "phase": phase}, ns(t[k]))
+            state = {**who, "phase": phase, "theta": theta[k], "theta_dot": theta_dot[k], "tau": tau[k]}
+            if k < i_rel:  # the reference ends at release: left out after it
+                state["theta_ref"], state["theta_dot_ref"] = th_ref[k], w_ref[k]
+            state["tau_limit"], state["tau_friction"] = lim[k], tf[k]
+            self.log.write_json("/arm/state", "cell.ArmState", state, ns(t[k]))
 
     def _grasp(self, who, record, command, model, ns) -> None:
         ks = np.arange(0, record.release_index, GRASP_EVERY)
