@@ -78,7 +78,7 @@ def collect(path) -> dict:
             try:
                 _scene(m.message, boxes, flights)
             except (AttributeError, IndexError, ValueError, TypeError) as e:
-                raise LogError(f"not a log of `cell run`: the /scene message at {m.log_time / 1e9:.3f} s "
+                raise LogError(f"not a log of `cell run`: the {m.topic} message at {m.log_time / 1e9:.3f} s "
                                f"is not a scene of its cell ({type(e).__name__}: {e})") from None
         elif m.topic == "/outcome":
             msg = checked(m, OUTCOME)

@@ -49,7 +49,9 @@ def fork_map(fn: Callable, items: Sequence, workers: int, chunk_start: Callable 
     done = context.SimpleQueue() if on_item is not None else None  # a worker puts None there after each item
     _JOB = (fn, items, workers, chunk_start, done)
     try:
-        with context.Pool(workers, initializer=_worker_start) as pool:
+        # one chunk per process: a worker that started first must not take the other's chunk too (that ran the
+        # whole map on one core on a busy machine, and made which process ran what depend on timing)
+        with context.Pool(workers, initializer=_worker_start, maxtasksperchild=1) as pool:
             pending = pool.map_async(_run_chunk, range(workers), chunksize=1)
             while done is not None and not pending.ready():
                 pending.wait(0.1)
