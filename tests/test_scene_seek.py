@@ -110,7 +110,8 @@ def test_a_seek_shows_the_whole_cell_as_it_is(run_log):
         assert expected <= shown.keys(), f"{name} t = {t_s}: missing {sorted(expected - shown.keys())}"
         # every body drawn in a frame the transforms place in the world; moving bodies follow their frame
         for e in shown.values():
-            _world_pose(tf, e.frame_id) if e.frame_id != "world" else None
+            if e.frame_id != "world":
+                _world_pose(tf, e.frame_id)  # raises when the chain does not reach the world
             assert e.frame_locked == (e.frame_id != "world"), e.id
         assert {tr.child_frame_id for tr in latest["/tf"].message.transforms} == set(tf), "the latest /tf has every frame"
 

@@ -27,9 +27,11 @@ from __future__ import annotations
 import ctypes
 import multiprocessing
 import signal
+import threading
 from collections.abc import Callable, Sequence
 
 _PR_SET_PDEATHSIG = 1
+_TOGETHER_S = 30.0  # s a chunk waits for the other workers to take theirs
 _JOB: tuple | None = None  # (fn, items, workers, chunk_start, done): what the forked workers find in their copy
 
 
@@ -47,11 +49,12 @@ def fork_map(fn: Callable, items: Sequence, workers: int, chunk_start: Callable 
         return out
     context = multiprocessing.get_context("fork")
     done = context.SimpleQueue() if on_item is not None else None  # a worker puts None there after each item
-    _JOB = (fn, items, workers, chunk_start, done)
+    # every chunk waits for the others to be taken: a worker that started first cannot take two (which ran the
+    # whole map on one core on a busy machine); a worker lost on the way breaks the wait, it does not hang it
+    together = context.Barrier(workers, timeout=_TOGETHER_S)
+    _JOB = (fn, items, workers, chunk_start, done, together)
     try:
-        # one chunk per process: a worker that started first must not take the other's chunk too (that ran the
-        # whole map on one core on a busy machine, and made which process ran what depend on timing)
-        with context.Pool(workers, initializer=_worker_start, maxtasksperchild=1) as pool:
+        with context.Pool(workers, initializer=_worker_start) as pool:
             pending = pool.map_async(_run_chunk, range(workers), chunksize=1)
             while done is not None and not pending.ready():
                 pending.wait(0.1)
@@ -71,7 +74,11 @@ def fork_map(fn: Callable, items: Sequence, workers: int, chunk_start: Callable 
 
 
 def _run_chunk(k: int) -> list:
-    fn, items, workers, chunk_start, done = _JOB
+    fn, items, workers, chunk_start, done, together = _JOB
+    try:
+        together.wait()
+    except threading.BrokenBarrierError:  # another worker never came: run this chunk anyway
+        pass
     if chunk_start is not None:
         chunk_start()
     out = []
