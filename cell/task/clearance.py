@@ -34,6 +34,8 @@ import numpy as np
 
 from cell.model.flight import release_state
 
+from .polygons import Polygons, signed_distances, stack
+
 TOL_M = 5e-5  # default agreement of the certified bound and the samples [m]
 REL_TOL = 0.02  # far bodies need less: tolerance grows to this fraction of their slack
 FAR_M = 0.05  # broad phase: a body this far beyond its requirement from the flight's boxes is not sampled [m]
@@ -65,6 +67,11 @@ class Body:
         """(2, 2) axis-aligned bounds [[x_min, y_min], [x_max, y_max]] [m]."""
         points = np.concatenate([np.asarray(p, float) for p in self.pieces])
         return np.stack([points.min(axis=0), points.max(axis=0)])
+
+    @cached_property
+    def geometry(self) -> Polygons:
+        """The pieces as padded arrays (edges, normals, offsets), computed once per body."""
+        return Polygons.of(self.pieces)
 
 
 @dataclass(frozen=True)
@@ -174,13 +181,6 @@ class ClearanceReport:
 # --------------------------------------------------------------------------- signed distance
 
 
-def _outward_normals(poly: np.ndarray) -> np.ndarray:
-    """Unit outward normals of a CCW polygon's edges (i → i+1), same shape as ``poly`` (..., k, 2)."""
-    e = np.roll(poly, -1, axis=-2) - poly
-    n = np.stack([e[..., 1], -e[..., 0]], axis=-1)
-    return n / np.linalg.norm(n, axis=-1, keepdims=True)
-
-
 def signed_distance(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """Signed distance between a moving convex polygon and a static one.
 
@@ -194,25 +194,9 @@ def signed_distance(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
     (n,) float, m — the Euclidean distance when apart, minus the penetration depth when overlapping.
     """
     P = np.asarray(P, float)
-    Q = np.asarray(Q, float)
-    nQ = _outward_normals(Q)  # (m, 2)
-    hQ = np.sum(Q * nQ, axis=1)  # (m,) edge offsets
-    gap_q = (np.einsum("nkd,md->nkm", P, nQ).min(axis=1) - hQ).max(axis=1)
-    nP = _outward_normals(P)  # (n, k, 2)
-    hP = np.sum(P * nP, axis=2)  # (n, k)
-    gap_p = (np.einsum("md,nkd->nkm", Q, nP).min(axis=2) - hP).max(axis=1)
-    sat = np.maximum(gap_q, gap_p)
-    # vertices of P to edges of Q
-    A, E = Q, np.roll(Q, -1, axis=0) - Q
-    X = P[:, :, None, :] - A  # (n, k, m, 2)
-    s = np.clip(np.einsum("nkmd,md->nkm", X, E) / np.sum(E * E, axis=1), 0.0, 1.0)
-    d1 = np.linalg.norm(X - s[..., None] * E, axis=-1).min(axis=(1, 2))
-    # vertices of Q to edges of P
-    EP = np.roll(P, -1, axis=1) - P  # (n, k, 2)
-    Y = Q[None, None, :, :] - P[:, :, None, :]  # (n, k, m, 2)
-    s = np.clip(np.einsum("nkmd,nkd->nkm", Y, EP) / np.sum(EP * EP, axis=2)[..., None], 0.0, 1.0)
-    d2 = np.linalg.norm(Y - s[..., None] * EP[:, :, None, :], axis=-1).min(axis=(1, 2))
-    return np.where(sat > 0.0, np.minimum(d1, d2), sat)
+    moving = Polygons.from_edges(P[:, None], np.roll(P, -1, axis=1)[:, None])  # (n, 1, k, ...)
+    fixed = Polygons.of([Q])
+    return signed_distances(moving, Polygons(*(np.broadcast_to(a, (len(P), *a.shape)) for a in _fields(fixed))))
 
 
 def place(piece: np.ndarray, p: np.ndarray, phi: np.ndarray) -> np.ndarray:
@@ -225,21 +209,66 @@ def place(piece: np.ndarray, p: np.ndarray, phi: np.ndarray) -> np.ndarray:
 def body_distance(pieces, body: Body, motion: Motion, t) -> np.ndarray:
     """(n,) signed distance between the part (its ``pieces`` in its moving frame) and ``body`` at times t."""
     p, phi = motion.at(t)
-    out = np.full(len(p), np.inf)
-    for piece in pieces:
-        placed = place(np.asarray(piece, float), p, phi)
-        for q in body.pieces:
-            out = np.minimum(out, signed_distance(placed, q))
-    return out
+    placed = Polygons.of(pieces).placed(p, phi)
+    return signed_distances(placed, Polygons(*(np.broadcast_to(a, (len(p), *a.shape)) for a in _fields(body.geometry))))
 
 
 def static_distance(pieces_a, pieces_b) -> float:
     """Signed distance between two unions of convex polygons that do not move [m]."""
-    return min(float(signed_distance(np.asarray(a, float)[None], np.asarray(b, float))[0])
-               for a in pieces_a for b in pieces_b)
+    a, b = Polygons.of(pieces_a), Polygons.of(pieces_b)
+    return float(signed_distances(Polygons(*(x[None] for x in _fields(a))), Polygons(*(x[None] for x in _fields(b))))[0])
+
+
+def _fields(poly: Polygons) -> tuple[np.ndarray, ...]:
+    return (poly.start, poly.end, poly.edge, poly.length2, poly.normal, poly.offset)
 
 
 # --------------------------------------------------------------------------- the sweep
+
+
+class _Search:
+    """The branch and bound over time of one body (see the module docstring), one round at a time.
+
+    Every body of a sweep runs in lockstep: a round evaluates the open
+    intervals of all of them in one batched distance call, then each body
+    keeps or splits its intervals exactly as it would alone.
+    """
+
+    def __init__(self, slot: int, body: Body, t0: float, T: float, initial: int):
+        self.slot, self.body = slot, body
+        self.lo = np.linspace(t0, T, initial + 1)[:-1]
+        self.hi = self.lo + (T - t0) / initial
+        # every interval evaluated so far: its ends and the bound on it
+        self.all_lo, self.all_hi, self.all_lb = np.empty(0), np.empty(0), np.empty(0)
+        self.best_d, self.best_t = np.inf, 0.0
+        self.open = True
+        self.unresolved = np.empty(0)  # bounds of intervals still open when the rounds run out
+
+    def update(self, d: np.ndarray, delta: np.ndarray, tol: float) -> None:
+        """Take the distances ``d`` at the open intervals' midpoints, and ``delta``, how far they can move on them."""
+        lo, hi = self.lo, self.hi
+        k = int(np.argmin(d))
+        if d[k] < self.best_d:
+            self.best_d, self.best_t = float(d[k]), float(0.5 * (lo[k] + hi[k]))
+        all_lo, all_hi = np.concatenate([self.all_lo, lo]), np.concatenate([self.all_hi, hi])
+        all_lb = np.concatenate([self.all_lb, d - delta])
+        slack = self.best_d - self.body.required
+        tol_b = max(tol, REL_TOL * slack) if slack > 50 * tol else tol
+        # split every interval whose bound could still undercut the samples by more than tol_b
+        open_ = all_lb < self.best_d - tol_b
+        if not open_.any():
+            self.all_lo, self.all_hi, self.all_lb, self.open = all_lo, all_hi, all_lb, False
+            return
+        lo, hi = all_lo[open_], all_hi[open_]
+        self.all_lo, self.all_hi, self.all_lb = all_lo[~open_], all_hi[~open_], all_lb[~open_]
+        m = 0.5 * (lo + hi)
+        self.lo, self.hi = np.concatenate([lo, m]), np.concatenate([m, hi])
+
+    def result(self) -> BodyClearance:
+        lb = np.concatenate([self.all_lb, self.unresolved])
+        certified = float(min(lb.min(initial=np.inf), self.best_d))
+        b = self.body
+        return BodyClearance(b.name, b.kind, float(b.required), certified, self.best_d, self.best_t)
 
 
 def sweep(pieces, motion: Motion, bodies, tol: float = TOL_M, initial: int = 32, max_rounds: int = 60) -> ClearanceReport:
@@ -252,9 +281,11 @@ def sweep(pieces, motion: Motion, bodies, tol: float = TOL_M, initial: int = 32,
     initial : intervals the flight is cut into before refining.
     """
     pieces = tuple(np.asarray(p, float) for p in pieces)
+    part = Polygons.of(pieces)
     rho = max(float(np.linalg.norm(p, axis=1).max()) for p in pieces)
     T = float(motion.duration)
-    out = []
+    out: list[BodyClearance | _Search] = []  # in the order given; searches resolved below
+    searches: list[_Search] = []
     for body in bodies:
         t0 = min(max(float(body.after), 0.0), T)
         if t0 >= T:
@@ -263,36 +294,37 @@ def sweep(pieces, motion: Motion, bodies, tol: float = TOL_M, initial: int = 32,
         if far - body.required > FAR_M:
             out.append(BodyClearance(body.name, body.kind, float(body.required), far, float("nan"), float("nan")))
             continue
-        lo = np.linspace(t0, T, initial + 1)[:-1]
-        hi = lo + (T - t0) / initial
-        # every interval evaluated so far: its ends and the bound on it
-        all_lo, all_hi, all_lb = np.empty(0), np.empty(0), np.empty(0)
-        best_d, best_t = np.inf, 0.0
+        searches.append(_Search(len(searches), body, t0, T, initial))
+        out.append(searches[-1])
+    if searches:
+        table = stack([s.body.geometry for s in searches])  # every body's pieces, (b, q, m, ...)
+        spin = abs(motion.omega) * rho
         for _ in range(max_rounds):
-            mid = 0.5 * (lo + hi)
-            d = body_distance(pieces, body, motion, mid)
-            delta = 0.5 * (hi - lo) * (motion.speed_bound(lo, hi) + abs(motion.omega) * rho)
-            k = int(np.argmin(d))
-            if d[k] < best_d:
-                best_d, best_t = float(d[k]), float(mid[k])
-            all_lo, all_hi = np.concatenate([all_lo, lo]), np.concatenate([all_hi, hi])
-            all_lb = np.concatenate([all_lb, d - delta])
-            slack = best_d - body.required
-            tol_b = max(tol, REL_TOL * slack) if slack > 50 * tol else tol
-            # split every interval whose bound could still undercut the samples by more than tol_b
-            open_ = all_lb < best_d - tol_b
-            if not open_.any():
+            live = [s for s in searches if s.open]
+            if not live:
                 break
-            lo, hi = all_lo[open_], all_hi[open_]
-            all_lo, all_hi, all_lb = all_lo[~open_], all_hi[~open_], all_lb[~open_]
-            m = 0.5 * (lo + hi)
-            lo, hi = np.concatenate([lo, m]), np.concatenate([m, hi])
-        else:
-            # out of rounds: the intervals still open keep their parents' (looser) bounds
-            all_lb = np.concatenate([all_lb, _bounds(lo, hi, pieces, body, motion, rho)])
-        certified = float(min(all_lb.min(initial=np.inf), best_d))
-        out.append(BodyClearance(body.name, body.kind, float(body.required), certified, best_d, best_t))
+            for s, d, delta in zip(live, *_evaluate(part, table, motion, spin, live)):
+                s.update(d, delta, tol)
+        # out of rounds: the intervals still open keep their parents' (looser) bounds
+        still = [s for s in searches if s.open]
+        if still:
+            for s, d, delta in zip(still, *_evaluate(part, table, motion, spin, still)):
+                s.unresolved = d - delta
+        out = [s.result() if isinstance(s, _Search) else s for s in out]
     return ClearanceReport(tuple(out))
+
+
+def _evaluate(part: Polygons, table: Polygons, motion: Motion, spin: float, searches):
+    """Distances at the midpoints of every open interval of ``searches``, and how far each can move: lists per search."""
+    lo = np.concatenate([s.lo for s in searches])
+    hi = np.concatenate([s.hi for s in searches])
+    slot = np.concatenate([np.full(s.lo.size, s.slot) for s in searches])
+    mid = 0.5 * (lo + hi)
+    p, phi = motion.at(mid)
+    d = signed_distances(part.placed(p, phi), Polygons(*(a[slot] for a in _fields(table))))
+    delta = 0.5 * (hi - lo) * (motion.speed_bound(lo, hi) + spin)
+    cuts = np.cumsum([s.lo.size for s in searches])[:-1]
+    return np.split(d, cuts), np.split(delta, cuts)
 
 
 def _broad_bound(motion: Motion, body: Body, t0: float, rho: float) -> float:
@@ -303,10 +335,3 @@ def _broad_bound(motion: Motion, body: Body, t0: float, rho: float) -> float:
     box = body.box
     gap = np.maximum(np.maximum(box[0] - high, low - box[1]), 0.0)  # (n, 2) per axis, 0 where they overlap
     return float(np.linalg.norm(gap, axis=1).min()) - rho
-
-
-def _bounds(lo, hi, pieces, body, motion, rho) -> np.ndarray:
-    mid = 0.5 * (lo + hi)
-    delta = 0.5 * (hi - lo) * (motion.speed_bound(lo, hi) + abs(motion.omega) * rho)
-    return body_distance(pieces, body, motion, mid) - delta
-
