@@ -40,7 +40,9 @@ import numpy as np
 
 from ..model import ConstraintSet, ThrowModel, throw_constraints
 from ..model.forms import A, B, COS, ONE, SIN, TH, W
+from .phase_plane_lp import solve_lp
 
+DIRECT_LP = True  # LPs straight to Clarabel (:mod:`.phase_plane_lp`); False: every program through cvxpy (benchmarks)
 B_FLOOR = 1e-4  # rad²/s²: tangent points below this are lifted (the bound stays valid)
 MARGIN_CAP = 10.0
 
@@ -246,21 +248,22 @@ class _SegmentData:
         self.c_wn = np.minimum(C[:, W], 0.0)
         self.fixed_slacks = _constant_slacks(cons.coeffs[self.fixed_rows], self.theta).min(axis=0)
 
-    def set(self, v: _SegmentVars, bK: float, b_bar: np.ndarray) -> None:
-        p = v.p
-        p["Ca"].value = self.C[:, A] * bK / (2.0 * self.dtheta)
-        p["Cb"].value = self.C[:, B] * bK
-        p["beta_end"].value = self.b_end / bK
-        if "Cwp" in p:
-            p["Cwp"].value = np.maximum(self.C[:, W], 0.0) * np.sqrt(bK)
+    def numbers(self, bK: float, b_bar: np.ndarray):
+        """(groups, Ca, Cb, β_end, const, SW): the program's numbers for tangent points b̄ (see :mod:`.phase_plane_lp`)."""
         # √b ≤ off + slope·b, exact at b̄; the end nodes with b = 0 need none
         root = np.sqrt(np.maximum(np.asarray(b_bar, float), B_FLOOR))
         off, slope = 0.5 * root, 0.5 / root
         off[0] = slope[0] = 0.0
         if self.b_end == 0.0:
             off[-1] = slope[-1] = 0.0
-        p["const"].value = self.const + off[:, None] * self.c_wn[None, :]
-        p["SW"].value = (slope * bK)[:, None] * self.c_wn[None, :]
+        return (self.groups, self.C[:, A] * bK / (2.0 * self.dtheta), self.C[:, B] * bK, self.b_end / bK,
+                self.const + off[:, None] * self.c_wn[None, :], (slope * bK)[:, None] * self.c_wn[None, :])
+
+    def set(self, v: _SegmentVars, bK: float, b_bar: np.ndarray) -> None:
+        p = v.p
+        _, p["Ca"].value, p["Cb"].value, p["beta_end"].value, p["const"].value, p["SW"].value = self.numbers(bK, b_bar)
+        if "Cwp" in p:
+            p["Cwp"].value = np.maximum(self.C[:, W], 0.0) * np.sqrt(bK)
 
     def exact_row_minima(self, b: np.ndarray) -> np.ndarray:
         """(R,) smallest exact slack of each row at both ends of every cell."""
@@ -302,11 +305,14 @@ def _solve(cons, theta_t, theta_dot_t, theta0, theta_turn, options, time_bound, 
     rest = _constant_slacks(cons.coeffs[grasp], np.array([theta0]))[0]
     fixed_values = np.concatenate([rest] + [d.fixed_slacks for d in data])
     fixed_groups = tuple(int(g) for g in np.concatenate([cons.groups[grasp]] + [cons.groups[d.fixed_rows] for d in data]))
-    prog = _compiled(tuple(d.shape for d in data), fixed_groups, time_bound, options.tie_break)
-    prog.fixed.value = fixed_values
-    if time_bound:
-        for scale, d in zip(prog.time_scale, data):
-            scale.value = 2.0 * abs(d.dtheta) / (theta_dot_t * options.max_time_s)
+    # the common case is an LP: straight to Clarabel; a cone (w ≤ √b) or the time bound goes through cvxpy
+    direct = DIRECT_LP and not time_bound and not any(d.shape.lower_w for d in data)
+    if not direct:
+        prog = _compiled(tuple(d.shape for d in data), fixed_groups, time_bound, options.tie_break)
+        prog.fixed.value = fixed_values
+        if time_bound:
+            for scale, d in zip(prog.time_scale, data):
+                scale.value = 2.0 * abs(d.dtheta) / (theta_dot_t * options.max_time_s)
     if guess is None:
         # tangent points: a constant-acceleration forward motion; a symmetric back swing
         guess = [bK * np.sin(np.linspace(0, np.pi, K + 1)) ** 2 * 0.25 if d.direction < 0 else bK * np.linspace(0, 1, K + 1) for d in data]
@@ -314,24 +320,19 @@ def _solve(cons, theta_t, theta_dot_t, theta0, theta_turn, options, time_bound, 
     best, total, status = None, 0.0, "not_solved"
     last = -np.inf
     for rnd in range(1, options.rounds + 1):
-        for d, v, bb in zip(data, prog.segments, b_bar):
-            d.set(v, bK, bb)
         t0 = time.perf_counter()  # wall time: Clarabel's own solve_time re-counts its first setup
-        try:
-            with warnings.catch_warnings():  # "optimal_inaccurate" is reported in the status
-                warnings.simplefilter("ignore", UserWarning)
-                prog.problem.solve(solver=cp.CLARABEL)
-            status = prog.problem.status
-        except cp.error.SolverError:
-            status = "solver_error"
+        if direct:
+            lp = solve_lp([d.numbers(bK, bb) for d, bb in zip(data, b_bar)], fixed_values, fixed_groups,
+                          options.tie_break, MARGIN_CAP)
+            status, value, smallest, margins, betas = lp.status, lp.value, lp.s, lp.margins, lp.betas
+        else:
+            status, value, smallest, margins, betas = _solve_cvxpy(prog, data, bK, b_bar)
         total += time.perf_counter() - t0
         if status not in ("optimal", "optimal_inaccurate"):
             break
-        value = float(prog.problem.value)
-        margins = np.asarray(prog.m.value, float).copy()
-        b_sol = [bK * np.clip(np.asarray(v.beta.value, float), 0.0, None) for v in prog.segments]
+        b_sol = [bK * np.clip(np.asarray(beta, float), 0.0, None) for beta in betas]
         segments = tuple(Segment(d.theta, b, np.diff(b) / (2 * d.dtheta), d.direction) for d, b in zip(data, b_sol))
-        best = PhasePlaneSolution(status, value, float(prog.s.value), margins, segments, rnd, total)
+        best = PhasePlaneSolution(status, value, smallest, margins, segments, rnd, total)
         # tangents taken at b̄: when the exact objective at the solution equals the
         # conservative one, another round cannot change anything
         exact = _exact_objective(data, b_sol, fixed_values, fixed_groups, options.tie_break)
@@ -343,6 +344,23 @@ def _solve(cons, theta_t, theta_dot_t, theta0, theta_turn, options, time_bound, 
         empty = tuple(Segment(d.theta, np.zeros(K + 1), np.zeros(K), d.direction) for d in data)
         return PhasePlaneSolution(status, -np.inf, -np.inf, np.full(6, -np.inf), empty, 0, total)
     return best
+
+
+def _solve_cvxpy(prog: _Compiled, data, bK: float, b_bar):
+    """One round through the cached cvxpy program: (status, value, s, margins, β per segment)."""
+    for d, v, bb in zip(data, prog.segments, b_bar):
+        d.set(v, bK, bb)
+    try:
+        with warnings.catch_warnings():  # "optimal_inaccurate" is reported in the status
+            warnings.simplefilter("ignore", UserWarning)
+            prog.problem.solve(solver=cp.CLARABEL)
+        status = prog.problem.status
+    except cp.error.SolverError:
+        return "solver_error", -np.inf, -np.inf, None, ()
+    if status not in ("optimal", "optimal_inaccurate"):
+        return status, -np.inf, -np.inf, None, ()
+    return (status, float(prog.problem.value), float(prog.s.value), np.asarray(prog.m.value, float).copy(),
+            tuple(v.beta.value for v in prog.segments))
 
 
 def _exact_objective(data, b_sol, fixed_values, fixed_groups, tie_break) -> float:

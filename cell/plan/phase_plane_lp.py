@@ -1,0 +1,159 @@
+"""The phase-plane program as a linear program handed to Clarabel directly, without cvxpy.
+
+When no row's slack grows with √b and the motion time is not bounded — every
+program of the paper's cell but the rare too-slow one — the phase-plane
+program of :mod:`.phase_plane` is an LP. cvxpy states it clearly (and still
+does, for the conic cases), but re-applying its parameters costs more than
+Clarabel's solve (``get_problem_data`` ≈ 3.4 ms of a 9 ms solve on the
+sorting demo's compile). Here the same LP is written as Clarabel's
+``min qᵀx s.t. Ax + s = b, s ∈ K`` from the numbers of
+:class:`.phase_plane._SegmentData`: the sparsity pattern of A is built once
+per program shape (cached), a solve only fills its values.
+
+Variables x = [m (6 normalised margins), s (their smallest), β of each
+segment (K+1 each, β = b/θ̇_t²)]; maximise s + ε Σ m subject to
+
+    β_0 = 0, β_K = β_end                                   (zero cone)
+    m_i ≥ s, m_i ≤ MARGIN_CAP, m_g(j) ≤ fixed_j            (nonnegative cone)
+    every moving row at both ends of every cell ≥ m_g(row)
+    β ≥ 0
+
+— the rows of ``_SegmentVars.constraints``, term for term.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import lru_cache
+
+import clarabel
+import numpy as np
+from scipy import sparse
+
+# Clarabel's statuses as cvxpy names them (cvxpy's clarabel_conif.STATUS_MAP), so callers see one vocabulary
+STATUS = {
+    "Solved": "optimal", "AlmostSolved": "optimal_inaccurate",
+    "PrimalInfeasible": "infeasible", "AlmostPrimalInfeasible": "infeasible_inaccurate",
+    "DualInfeasible": "unbounded", "AlmostDualInfeasible": "unbounded_inaccurate",
+    "MaxIterations": "user_limit", "MaxTime": "user_limit",
+}
+
+
+@dataclass(frozen=True)
+class LPResult:
+    status: str  # as cvxpy's
+    value: float  # s + ε Σ m
+    s: float
+    margins: np.ndarray  # (6,)
+    betas: tuple[np.ndarray, ...]  # (K+1,) per segment
+
+
+class _Pattern:
+    """The sparsity of A for one program shape: which entry of the value vector lands where in CSC order."""
+
+    def __init__(self, shapes: tuple[tuple[int, tuple[int, ...]], ...], fixed_groups: tuple[int, ...]):
+        rows, cols = [], []
+        self.n_var = 7 + sum(k + 1 for k, _ in shapes)
+        self.offsets = []  # index of β_0 of each segment
+        o = 7
+        for k, _ in shapes:
+            self.offsets.append(o)
+            o += k + 1
+        r = 0
+        # zero cone: β_0 = 0, β_K = β_end
+        for (k, _), o in zip(shapes, self.offsets):
+            rows += [r, r + 1]
+            cols += [o, o + k]
+            r += 2
+        self.n_zero = r
+        # m_i − s ≥ 0: A = [−1 on m_i, +1 on s]; m_i ≤ CAP: A = +1 on m_i
+        for i in range(6):
+            rows += [r, r]
+            cols += [i, 6]
+            r += 1
+        for i in range(6):
+            rows.append(r)
+            cols.append(i)
+            r += 1
+        for g in fixed_groups:  # m_g ≤ fixed
+            rows.append(r)
+            cols.append(g)
+            r += 1
+        self.seg_rows = []
+        for (k, groups), o in zip(shapes, self.offsets):
+            R = len(groups)
+            g = np.asarray(groups, int)
+            first = r
+            # left end of cell j, row q: entries β_j, β_{j+1}, m_g; then the right ends likewise
+            j = np.repeat(np.arange(k), R)
+            q = np.tile(np.arange(R), k)
+            for side in range(2):
+                rr = first + side * k * R + j * R + q
+                rows += list(np.repeat(rr, 3))
+                cols += list(np.stack([o + j, o + j + 1, g[q]], axis=1).ravel())
+            r = first + 2 * k * R
+            self.seg_rows.append((first, k, R))
+            rows += list(range(r, r + k + 1))  # β ≥ 0: A = −1
+            cols += list(range(o, o + k + 1))
+            r += k + 1
+        self.n_con = r
+        coo = sparse.coo_matrix((np.arange(1, len(rows) + 1, dtype=float), (rows, cols)), shape=(r, self.n_var))
+        csc = coo.tocsc()
+        csc.sort_indices()
+        self.perm = csc.data.astype(int) - 1  # CSC entry e holds value[perm[e]]
+        self.indices, self.indptr = csc.indices.copy(), csc.indptr.copy()
+        self.cones = [clarabel.ZeroConeT(self.n_zero), clarabel.NonnegativeConeT(r - self.n_zero)]
+        self.P = sparse.csc_matrix((self.n_var, self.n_var))
+
+
+@lru_cache(maxsize=32)
+def _pattern(shapes, fixed_groups) -> _Pattern:
+    return _Pattern(shapes, fixed_groups)
+
+
+def _settings() -> clarabel.DefaultSettings:
+    s = clarabel.DefaultSettings()  # Clarabel's defaults, as cvxpy passes them
+    s.verbose = False
+    return s
+
+
+def solve_lp(segments, fixed_values: np.ndarray, fixed_groups: tuple[int, ...], tie_break: float, cap: float) -> LPResult:
+    """Solve the LP for the given segment numbers.
+
+    Parameters
+    ----------
+    segments : sequence of (groups (R,) int, Ca (R,), Cb (R,), beta_end, const (K+1, R), SW (K+1, R)) — the
+        numbers ``_SegmentData.numbers`` gives (row coefficient of θ̈ × θ̇_t²/(2Δθ), of θ̇² × θ̇_t², β at the end,
+        constant slacks with tangent offsets, tangent slopes × θ̇_t²).
+    fixed_values, fixed_groups : slacks no motion changes, and their groups.
+    """
+    shapes = tuple((int(sw.shape[0] - 1), tuple(int(g) for g in groups)) for groups, _, _, _, _, sw in segments)
+    pat = _pattern(shapes, tuple(fixed_groups))
+    values = [np.tile([1.0, 1.0], len(segments))]  # zero cone
+    b = [np.ravel([[0.0, be] for _, _, _, be, _, _ in segments])]
+    values.append(np.tile([-1.0, 1.0], 6))
+    values.append(np.ones(6))
+    values.append(np.ones(len(fixed_groups)))
+    b += [np.zeros(6), np.full(6, cap), np.asarray(fixed_values, float)]
+    for groups, ca, cb, _, const, sw in segments:
+        # left end: Ca(β_{j+1} − β_j) + (Cb + SW_j) β_j + const_j − m ≥ 0  →  A = [Ca − Cb − SW_j, −Ca, +1]
+        left = np.stack([np.broadcast_to(ca - cb, sw[:-1].shape) - sw[:-1], np.broadcast_to(-ca, sw[:-1].shape),
+                         np.ones_like(sw[:-1])], axis=-1)
+        # right end: Ca(β_{j+1} − β_j) + (Cb + SW_{j+1}) β_{j+1} + const_{j+1} − m ≥ 0  →  A = [Ca, −Ca − Cb − SW_{j+1}, +1]
+        right = np.stack([np.broadcast_to(ca, sw[1:].shape), np.broadcast_to(-ca - cb, sw[1:].shape) - sw[1:],
+                          np.ones_like(sw[1:])], axis=-1)
+        values += [left.ravel(), right.ravel(), -np.ones(sw.shape[0])]
+        b += [const[:-1].ravel(), const[1:].ravel(), np.zeros(sw.shape[0])]
+    data = np.concatenate(values)[pat.perm]
+    A = sparse.csc_matrix((data, pat.indices, pat.indptr), shape=(pat.n_con, pat.n_var))
+    q = np.zeros(pat.n_var)
+    q[:6] = -tie_break
+    q[6] = -1.0
+    solver = clarabel.DefaultSolver(pat.P, q, A, np.concatenate(b), pat.cones, _settings())
+    sol = solver.solve()
+    status = STATUS.get(str(sol.status), "solver_error")
+    if status not in ("optimal", "optimal_inaccurate"):
+        return LPResult(status, -np.inf, -np.inf, np.full(6, -np.inf), ())
+    x = np.asarray(sol.x, float)
+    betas = tuple(x[o : o + k + 1] for (k, _), o in zip(shapes, pat.offsets))
+    return LPResult(status, -float(sol.obj_val), float(x[6]), x[:6].copy(), betas)
