@@ -21,6 +21,7 @@ from .tolerances import TOL
 
 TWO_PI = 2.0 * np.pi
 SPEED_CAP = 4.0  # the inverse searches release speeds up to this multiple of θ̇_max
+FAST = 1.25  # feasible roots only: cells beyond this multiple of θ̇_max (or of the radius range) are not refined
 
 
 def wrap_angle(angle):
@@ -201,7 +202,8 @@ def _polish(u, goal, d, gravity, iterations=8):
     return u
 
 
-def flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int = 4000) -> list[FlightRoot]:
+def flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int = 4000,
+                   feasible_only: bool = False) -> list[FlightRoot]:
     """Every u with g(u) = goal and 0 < t_f ≤ box.flight_time_max, θ̇_t > 0.
 
     Release speeds are searched up to SPEED_CAP·θ̇_max. Roots outside the rest
@@ -215,10 +217,16 @@ def flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int 
     and tangencies, and every candidate is polished by Newton on the full 4×4
     system. Runs of valid samples are extended to their exact ends, where the
     two branches fold into each other.
+
+    With ``feasible_only`` only the roots inside the box are returned (the
+    planners' question), found the same way; candidates whose bracket lies
+    wholly beyond :data:`FAST` θ̇_max, or whose radius is far outside the arm's
+    range, are not refined at all — most roots of a goal are such fast ones
+    (extra revolutions in flight).
     """
     goal = np.asarray(goal, float)
     T = np.linspace(box.flight_time_max / samples, box.flight_time_max, samples)
-    omegas, thetas, _ = _branches(T, goal, d, gravity)
+    omegas, thetas, radii = _branches(T, goal, d, gravity)
     roots: list[FlightRoot] = []
     # Releases many times faster than the arm can go are not worth finding:
     # the slowest of them is enough to say why a goal is out of reach.
@@ -230,42 +238,65 @@ def flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int 
         # discriminant vanishing), between the last valid sample and the next.
         edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
         for start, stop in zip(edges[::2], edges[1::2]):
-            pts = list(zip(T[start:stop], omegas[branch, start:stop], thetas[branch, start:stop]))
-            for t_out, t_in, at in ((start - 1, start, 0), (stop, stop - 1, len(pts))):
-                if 0 <= t_out < T.size:
+            ends = []  # (t, ω, θ, r) where the run ends exactly, before its first and after its last sample
+            for t_out, t_in in ((start - 1, start), (stop, stop - 1)):
+                b = None
+                # (a run cut by the speed cap ends far beyond θ̇_max: no feasible root needs that end)
+                capped = 0 <= t_out < T.size and np.isfinite(omegas[branch, t_out])
+                if 0 <= t_out < T.size and not (feasible_only and capped):
                     t_edge = _edge(T[t_out], T[t_in], branch, goal, d, gravity)
                     b = _branch_at(t_edge, branch, goal, d, gravity)
-                    if b is not None:
-                        pts.insert(at, (t_edge, b[0], b[1]))
-            if len(pts) < 2:
+                ends.append(None if b is None else np.array([[t_edge, b[0], b[1], b[2]]]))
+            run = np.stack([T[start:stop], omegas[branch, start:stop], thetas[branch, start:stop],
+                            radii[branch, start:stop]], axis=1)
+            # with an end before the run, the end after it goes in before its last sample, as it always has (the
+            # roots found depend on the order; changing it changes which fast roots far beyond θ̇_max are found)
+            parts = (ends[0], run[:-1], ends[1], run[-1:]) if ends[0] is not None else (run, ends[1])
+            run = np.concatenate([e for e in parts if e is not None])
+            if len(run) < 2:
                 continue
-            t_run, om, th = (np.array(c, float) for c in zip(*pts))
+            t_run, om, th, rr = run[:, 0], run[:, 1], run[:, 2], run[:, 3]
+            # where no feasible root can be: the speed, or the radius, far out of the box at both ends of a cell
+            hopeless = ((np.minimum(om[:-1], om[1:]) > FAST * box.theta_dot_max)
+                        | (np.maximum(rr[:-1], rr[1:]) < box.radius_min / FAST)
+                        | (np.minimum(rr[:-1], rr[1:]) > box.radius_max * FAST)) if feasible_only else None
             phi = np.unwrap(th) + om * t_run
             k_lo = int(np.floor((phi.min() - goal[2]) / TWO_PI))
             k_hi = int(np.ceil((phi.max() - goal[2]) / TWO_PI))
             for k in range(k_lo, k_hi + 1):
                 f = phi - goal[2] - TWO_PI * k
+                crossing = np.sign(f[:-1]) * np.sign(f[1:]) <= 0
+                if hopeless is not None:
+                    crossing &= ~hopeless
                 candidates = [
                     _refine(t_run[j], t_run[j + 1], branch, goal, d, gravity, k, f[j], f[j + 1])
-                    for j in np.flatnonzero(np.sign(f[:-1]) * np.sign(f[1:]) <= 0)
+                    for j in np.flatnonzero(crossing)
                 ]
                 # two roots inside one grid cell, or a tangency, show no sign change:
                 # look closer at every near-zero local minimum of |f|
                 af = np.abs(f)
                 touch = np.flatnonzero((af[1:-1] <= af[:-2]) & (af[1:-1] <= af[2:]) & (af[1:-1] < 0.05)) + 1
+                if hopeless is not None:
+                    touch = touch[~(hopeless[touch - 1] & hopeless[touch])]
                 for j in touch:
                     candidates += _close_pair(t_run[j - 1], t_run[j + 1], branch, goal, d, gravity, k, f[j])
                 for t_root in candidates:
                     root = _root(t_root, branch, goal, d, gravity, box)
                     if root is not None:
                         roots.append(root)
-    return _dedupe(roots, box)
+    roots = _dedupe(roots, box)
+    return [r for r in roots if r.feasible] if feasible_only else roots
 
 
 def _edge(t_out, t_in, branch, goal, d, gravity, iterations=60):
     """The flight time nearest ``t_out`` at which ``branch`` is still valid (bisection)."""
+    t_out, t_in = float(t_out), float(t_in)
     for _ in range(iterations):
         mid = 0.5 * (t_out + t_in)
+        if mid == t_out or mid == t_in:  # the ends are neighbours in floating point: one more look decides it all
+            if mid == t_out and _branch_at(mid, branch, goal, d, gravity) is not None:
+                t_in = mid  # (t_out can be valid here when only the speed cap ruled its sample out)
+            break
         if _branch_at(mid, branch, goal, d, gravity) is not None:
             t_in = mid
         else:

@@ -49,3 +49,7 @@ class ThrowModel:
     def releases(self, goal):
         """All flight-inverse roots for goal z = (x, y, φ, ẏ); see :func:`flight_inverse`."""
         return flight_inverse(goal, self.d, self.gravity, self.box)
+
+    def feasible_releases(self, goal):
+        """The roots of :meth:`releases` inside the arm's box, the same and in the same order, found faster."""
+        return flight_inverse(goal, self.d, self.gravity, self.box, feasible_only=True)

@@ -287,11 +287,10 @@ def plan_convex(model: ThrowModel, goal, options: ConvexOptions = ConvexOptions(
 
 
 def _plan_convex(model: ThrowModel, goal: np.ndarray, options: ConvexOptions, deadline: Deadline, t_start: float) -> PlanResult:
-    roots = model.releases(goal)
-    usable = [r for r in roots if r.feasible]
-    if not usable:
+    usable = model.feasible_releases(goal)
+    if not usable:  # every root, with the limits each breaks, says why
         return PlanResult(
-            PlanStatus.INFEASIBLE, "convex", "maxmin", float("nan"), goal, reason=unreachable_reason(roots, model),
+            PlanStatus.INFEASIBLE, "convex", "maxmin", float("nan"), goal, reason=unreachable_reason(model.releases(goal), model),
             stats=SolverStats("clarabel", solve_time_s=time.perf_counter() - t_start),
         )
     best = None

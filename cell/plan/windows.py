@@ -48,9 +48,8 @@ def reach_speed(model: ThrowModel, y: float) -> float:
 def margin_at(model: ThrowModel, x: float, y: float, phi: float, ydot: float, options: ConvexOptions) -> float:
     """Best smallest normalised margin of any throw to (x, y, φ, ẏ); −inf when out of reach."""
     best = -np.inf
-    for root in model.releases([x, y, phi, ydot]):
-        if root.feasible:
-            best = max(best, best_motion(model, root.u, options, final=False)[0].solution.smallest)
+    for root in model.feasible_releases([x, y, phi, ydot]):
+        best = max(best, best_motion(model, root.u, options, final=False)[0].solution.smallest)
     return best
 
 
@@ -64,7 +63,7 @@ def feasible_at(model: ThrowModel, x: float, y: float, phi: float, ydot: float, 
     finer grid, then wind-ups, when the monotone optimum is not certified);
     as soon as it finds a positive margin for some release the answer is yes.
     """
-    roots = [r for r in model.releases([x, y, phi, ydot]) if r.feasible]
+    roots = model.feasible_releases([x, y, phi, ydot])
     # no motion at all (wind-ups included) beats the bound at the release instant: where it is not positive,
     # that release is out; this decides most ẏ just outside a window without a single solve
     roots = [r for r in roots

@@ -286,11 +286,12 @@ def sweep(pieces, motion: Motion, bodies, tol: float = TOL_M, initial: int = 32,
     T = float(motion.duration)
     out: list[BodyClearance | _Search] = []  # in the order given; searches resolved below
     searches: list[_Search] = []
-    for body in bodies:
-        t0 = min(max(float(body.after), 0.0), T)
+    bodies = tuple(bodies)
+    starts = [min(max(float(body.after), 0.0), T) for body in bodies]
+    broad = _broad_bounds(motion, bodies, starts, rho)
+    for body, t0, far in zip(bodies, starts, broad):
         if t0 >= T:
             continue  # the body appears only after the flight's end
-        far = _broad_bound(motion, body, t0, rho)
         if far - body.required > FAR_M:
             out.append(BodyClearance(body.name, body.kind, float(body.required), far, float("nan"), float("nan")))
             continue
@@ -327,11 +328,19 @@ def _evaluate(part: Polygons, table: Polygons, motion: Motion, spin: float, sear
     return np.split(d, cuts), np.split(delta, cuts)
 
 
-def _broad_bound(motion: Motion, body: Body, t0: float, rho: float) -> float:
-    """A lower bound on the distance [m] between the part (within ``rho`` of its CoM) and ``body`` on [t0, duration]:
-    the gap between the body's box and the boxes of the CoM's path, less ``rho``."""
-    edges = np.linspace(t0, motion.duration, BROAD_SEGMENTS + 1)
-    low, high = motion.boxes(edges[:-1], edges[1:])
-    box = body.box
-    gap = np.maximum(np.maximum(box[0] - high, low - box[1]), 0.0)  # (n, 2) per axis, 0 where they overlap
-    return float(np.linalg.norm(gap, axis=1).min()) - rho
+def _broad_bounds(motion: Motion, bodies, starts, rho: float) -> list[float]:
+    """For each body, a lower bound on the distance [m] between the part (within ``rho`` of its CoM) and the body on
+    [its start, duration]: the gap between the body's box and the boxes of the CoM's path, less ``rho``."""
+    out = [np.inf] * len(bodies)
+    for t0 in sorted(set(starts)):
+        if t0 >= motion.duration:
+            continue
+        edges = np.linspace(t0, motion.duration, BROAD_SEGMENTS + 1)
+        low, high = motion.boxes(edges[:-1], edges[1:])  # (s, 2)
+        which = [i for i, t in enumerate(starts) if t == t0]
+        box = np.stack([bodies[i].box for i in which])[:, :, None, :]  # (b, 2, 1, 2)
+        gap = np.maximum(np.maximum(box[:, 0] - high, low - box[:, 1]), 0.0)  # (b, s, 2) per axis, 0 where they overlap
+        far = np.sqrt(gap[..., 0] * gap[..., 0] + gap[..., 1] * gap[..., 1]).min(axis=1) - rho
+        for i, f in zip(which, far):
+            out[i] = float(f)
+    return out

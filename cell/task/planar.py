@@ -88,9 +88,10 @@ def convex_hull(points) -> np.ndarray:
     pts = np.unique(np.round(np.asarray(points, float), 12), axis=0)
     if len(pts) < 3:
         return pts
+    pts = pts.tolist()  # plain floats: the loop below runs for every ẏ probe (the braked arm)
 
     def half(seq):
-        out: list[np.ndarray] = []
+        out: list[list[float]] = []
         for p in seq:
             while len(out) >= 2 and _cross(out[-2], out[-1], p) <= 1e-15:
                 out.pop()

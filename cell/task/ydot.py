@@ -104,7 +104,7 @@ class Prober:
 
     def release(self, ydot: float) -> np.ndarray | None:
         """The release the planner would use for ẏ (the best margin if several reach the goal), or None."""
-        roots = [r for r in self.model.releases([*self.goal, ydot]) if r.feasible]
+        roots = self.model.feasible_releases([*self.goal, ydot])
         if not roots:
             return None
         if len(roots) == 1:

@@ -1,0 +1,108 @@
+"""One measurement of ``tools/bench_compile.py``, in a process of its own, against whichever ``cell`` is installed.
+
+Run by the benchmark as ``PYTHON tools/_bench_compile_worker.py WHAT [ARGS]`` with PYTHON the interpreter of
+one checkout's venv (the base's or this one's) and that checkout as the working directory; prints one JSON
+line. It never puts this checkout on the path, so the base's interpreter measures the base's code.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+import time
+
+T0 = time.perf_counter()
+
+
+def compile_(job_path: str) -> dict:
+    from cell.blas import one_blas_thread
+    from cell.plan import reset_caches
+    from cell.task.compile import compile_job
+    from cell.task.job import load_job
+
+    t_import = time.perf_counter() - T0
+    job = load_job(job_path)
+    with one_blas_thread():
+        reset_caches()
+        t = time.perf_counter()
+        compiled = compile_job(job)
+        seconds = time.perf_counter() - t
+    return {"import_s": t_import, "compile_s": seconds, "feasible": compiled.feasible,
+            "ydot": [g.ydot for g in compiled.goals]}
+
+
+def plans(goals_json: str, repeats: str) -> dict:
+    """Warm certified plans: per goal one call to warm up, then the median of ``repeats`` calls."""
+    import numpy as np
+
+    from cell.blas import one_blas_thread
+    from cell.plan import plan_convex
+    from cell.plan.convex import ConvexOptions
+    from cell.task.load import load_layout, load_part, throw_model
+
+    model = throw_model(load_layout(), load_part())
+    goals = json.loads(open(goals_json).read())["goals"]
+    out_t, out_obj = [], []
+    with one_blas_thread():
+        for z in goals:
+            z = np.asarray(z, float)
+            res = plan_convex(model, z, ConvexOptions())
+            times = []
+            for _ in range(int(repeats)):
+                t = time.perf_counter()
+                res = plan_convex(model, z, ConvexOptions())
+                times.append(time.perf_counter() - t)
+            out_t.append(float(np.median(times)))
+            out_obj.append(float(res.objective))
+    return {"seconds": out_t, "objective": out_obj}
+
+
+def plan_split() -> dict:
+    """What a fresh ``cell plan --goal 0 0.4 150 0 --json`` spends on: imports, loading the cell, planning, output."""
+    import io
+    from contextlib import redirect_stdout
+
+    t = time.perf_counter()
+    import cell.cli  # noqa: F401
+    import cell.plan  # noqa: F401  (what `plan` imports when it runs)
+    import cell.plan.report  # noqa: F401
+    import cell.task.load  # noqa: F401
+    t_import = time.perf_counter() - t
+    import numpy as np
+
+    from cell.blas import one_blas_thread
+    from cell.plan import plan_convex
+    from cell.plan.convex import ConvexOptions
+    from cell.plan.report import plan_to_dict
+    from cell.task.load import load_layout, load_part, throw_model
+
+    t = time.perf_counter()
+    model = throw_model(load_layout(), load_part())
+    t_load = time.perf_counter() - t
+    with one_blas_thread():
+        t = time.perf_counter()
+        res = plan_convex(model, np.array([0.0, 0.4, np.radians(150.0), 0.0]), ConvexOptions())
+        t_plan = time.perf_counter() - t
+        t = time.perf_counter()
+        with redirect_stdout(io.StringIO()):
+            print(json.dumps(plan_to_dict(res, model), allow_nan=False))
+        t_out = time.perf_counter() - t
+        t = time.perf_counter()
+        plan_convex(model, np.array([0.0, 0.4, np.radians(150.0), 0.0]), ConvexOptions())
+        t_warm = time.perf_counter() - t
+    cvxpy_loaded = "cvxpy" in sys.modules
+    return {"import_s": t_import, "load_s": t_load, "plan_s": t_plan, "output_s": t_out, "warm_plan_s": t_warm,
+            "cvxpy_imported": cvxpy_loaded, "interpreter_to_here_s": time.perf_counter() - T0}
+
+
+def import_cvxpy() -> dict:
+    t = time.perf_counter()
+    import cvxpy  # noqa: F401
+
+    return {"import_s": time.perf_counter() - t}
+
+
+if __name__ == "__main__":
+    what, *args = sys.argv[1:]
+    fn = {"compile": compile_, "plans": plans, "plan_split": plan_split, "import_cvxpy": import_cvxpy}[what]
+    print(json.dumps(fn(*args)))
