@@ -56,9 +56,7 @@ def _reference(part, body, p, phi):
 def _numpy(part, body, p, phi):
     from cell.task.polygons import Polygons, signed_distances
 
-    P, Q = Polygons.of(part), Polygons.of(body)
-    Qn = Polygons(*(np.broadcast_to(a, (len(p), *a.shape)) for a in
-                    (Q.start, Q.end, Q.edge, Q.length2, Q.normal, Q.offset)))
+    P, Qn = Polygons.of(part), Polygons.of(body).repeated(len(p))
 
     def call():
         return signed_distances(P.placed(p, phi), Qn)

@@ -194,9 +194,9 @@ def signed_distance(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
     (n,) float, m — the Euclidean distance when apart, minus the penetration depth when overlapping.
     """
     P = np.asarray(P, float)
-    moving = Polygons.from_edges(P[:, None], np.roll(P, -1, axis=1)[:, None])  # (n, 1, k, ...)
-    fixed = Polygons.of([Q])
-    return signed_distances(moving, Polygons(*(np.broadcast_to(a, (len(P), *a.shape)) for a in _fields(fixed))))
+    Pn = np.roll(P, -1, axis=1)
+    moving = Polygons.from_edges(P[:, None, :, 0], P[:, None, :, 1], Pn[:, None, :, 0], Pn[:, None, :, 1])  # (n, 1, k)
+    return signed_distances(moving, Polygons.of([Q]).repeated(len(P)))
 
 
 def place(piece: np.ndarray, p: np.ndarray, phi: np.ndarray) -> np.ndarray:
@@ -209,18 +209,12 @@ def place(piece: np.ndarray, p: np.ndarray, phi: np.ndarray) -> np.ndarray:
 def body_distance(pieces, body: Body, motion: Motion, t) -> np.ndarray:
     """(n,) signed distance between the part (its ``pieces`` in its moving frame) and ``body`` at times t."""
     p, phi = motion.at(t)
-    placed = Polygons.of(pieces).placed(p, phi)
-    return signed_distances(placed, Polygons(*(np.broadcast_to(a, (len(p), *a.shape)) for a in _fields(body.geometry))))
+    return signed_distances(Polygons.of(pieces).placed(p, phi), body.geometry.repeated(len(p)))
 
 
 def static_distance(pieces_a, pieces_b) -> float:
     """Signed distance between two unions of convex polygons that do not move [m]."""
-    a, b = Polygons.of(pieces_a), Polygons.of(pieces_b)
-    return float(signed_distances(Polygons(*(x[None] for x in _fields(a))), Polygons(*(x[None] for x in _fields(b))))[0])
-
-
-def _fields(poly: Polygons) -> tuple[np.ndarray, ...]:
-    return (poly.start, poly.end, poly.edge, poly.length2, poly.normal, poly.offset)
+    return float(signed_distances(Polygons.of(pieces_a).repeated(1), Polygons.of(pieces_b).repeated(1))[0])
 
 
 # --------------------------------------------------------------------------- the sweep
@@ -322,7 +316,7 @@ def _evaluate(part: Polygons, table: Polygons, motion: Motion, spin: float, sear
     slot = np.concatenate([np.full(s.lo.size, s.slot) for s in searches])
     mid = 0.5 * (lo + hi)
     p, phi = motion.at(mid)
-    d = signed_distances(part.placed(p, phi), Polygons(*(a[slot] for a in _fields(table))))
+    d = signed_distances(part.placed(p, phi), table.take(slot))
     delta = 0.5 * (hi - lo) * (motion.speed_bound(lo, hi) + spin)
     cuts = np.cumsum([s.lo.size for s in searches])[:-1]
     return np.split(d, cuts), np.split(delta, cuts)

@@ -33,21 +33,28 @@ import numpy as np
 class Polygons:
     """Convex polygons, counter-clockwise, padded to ``m`` vertices each (see the module docstring).
 
+    Each field is a (..., q, m) float array, one per coordinate (contiguous: the batched arithmetic below
+    runs several times faster on them than on interleaved (x, y) pairs).
+
     Attributes
     ----------
-    start : (q, m, 2) float, m — vertex i, the start of edge i (i → i+1).
-    end : (q, m, 2) float, m — vertex i+1, the end of edge i.
-    edge : (q, m, 2) float, m — edge vectors, ``end − start``.
-    length2 : (q, m) float, m² — squared edge lengths.
-    normal : (q, m, 2) float — unit outward normals of the edges.
-    offset : (q, m) float, m — ``normal · start``: the polygon is {x : normal · x ≤ offset}.
+    x, y : m — vertex i, the start of edge i (i → i+1).
+    x1, y1 : m — vertex i+1, the end of edge i.
+    ex, ey : m — edge vectors, end − start.
+    length2 : m² — squared edge lengths.
+    nx, ny : unit outward normals of the edges.
+    offset : m — ``normal · start``: the polygon is {p : normal · p ≤ offset}.
     """
 
-    start: np.ndarray
-    end: np.ndarray
-    edge: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    x1: np.ndarray
+    y1: np.ndarray
+    ex: np.ndarray
+    ey: np.ndarray
     length2: np.ndarray
-    normal: np.ndarray
+    nx: np.ndarray
+    ny: np.ndarray
     offset: np.ndarray
 
     @classmethod
@@ -63,24 +70,26 @@ class Polygons:
             k = len(p)
             start[i, :k], end[i, :k] = p, np.roll(p, -1, axis=0)
             start[i, k:], end[i, k:] = p[0], p[1 % k]
-        return cls.from_edges(start, end)
+        return cls.from_edges(start[..., 0].copy(), start[..., 1].copy(), end[..., 0].copy(), end[..., 1].copy())
 
     @classmethod
-    def from_edges(cls, start: np.ndarray, end: np.ndarray) -> Polygons:
-        """From edge starts and ends (..., m, 2); normals and offsets computed as the reference does."""
-        edge = end - start
-        n = np.stack([edge[..., 1], -edge[..., 0]], axis=-1)
-        normal = n / np.sqrt(n[..., 0] * n[..., 0] + n[..., 1] * n[..., 1])[..., None]
-        offset = start[..., 0] * normal[..., 0] + start[..., 1] * normal[..., 1]
-        return cls(start, end, edge, edge[..., 0] * edge[..., 0] + edge[..., 1] * edge[..., 1], normal, offset)
+    def from_edges(cls, x, y, x1, y1) -> Polygons:
+        """From edge starts and ends, coordinate by coordinate; normals and offsets computed as the reference does."""
+        ex, ey = x1 - x, y1 - y
+        length = np.sqrt(ey * ey + ex * ex)  # |(e_y, −e_x)|, the reference's normal before it is scaled
+        nx, ny = ey / length, -ex / length
+        return cls(x, y, x1, y1, ex, ey, ex * ex + ey * ey, nx, ny, x * nx + y * ny)
 
     @property
     def vertices(self) -> int:
-        return self.start.shape[-2]
+        return self.x.shape[-1]
 
     @property
     def count(self) -> int:
-        return self.start.shape[-3]
+        return self.x.shape[-2]
+
+    def fields(self) -> tuple[np.ndarray, ...]:
+        return tuple(getattr(self, f) for f in _FIELDS)
 
     def padded(self, vertices: int, count: int) -> Polygons:
         """The same polygons padded to more vertices and pieces (repeats of vertex / piece 0)."""
@@ -90,25 +99,29 @@ class Polygons:
         vi = np.concatenate([np.arange(m), np.zeros(vertices - m, int)])
         qi = np.concatenate([np.arange(q), np.zeros(count - q, int)])
         pick = np.ix_(qi, vi)
-        return Polygons(*(getattr(self, f)[pick] for f in _FIELDS))
+        return Polygons(*(a[pick] for a in self.fields()))
+
+    def take(self, index: np.ndarray) -> Polygons:
+        """Unions of a stack (:func:`stack`) picked by ``index`` (n,): arrays (n, q, m)."""
+        return Polygons(*(a[index] for a in self.fields()))
+
+    def repeated(self, n: int) -> Polygons:
+        """This union at n instants (a view): arrays (n, q, m)."""
+        return Polygons(*(np.broadcast_to(a, (n, *a.shape)) for a in self.fields()))
 
     def placed(self, p: np.ndarray, phi: np.ndarray) -> Polygons:
-        """These polygons (in a moving frame) at n poses: CoM ``p`` (n, 2) [m], angle ``phi`` (n,) [rad]; arrays (n, q, m, ...)."""
+        """These polygons (in a moving frame) at n poses: CoM ``p`` (n, 2) [m], angle ``phi`` (n,) [rad]; arrays (n, q, m)."""
         c, s = np.cos(phi)[:, None, None], np.sin(phi)[:, None, None]
         px, py = p[:, 0][:, None, None], p[:, 1][:, None, None]
-
-        def move(v):
-            x, y = v[None, ..., 0], v[None, ..., 1]
-            return np.stack([c * x - s * y + px, s * x + c * y + py], axis=-1)
-
-        return Polygons.from_edges(move(self.start), move(self.end))
+        x, y, x1, y1 = self.x[None], self.y[None], self.x1[None], self.y1[None]
+        return Polygons.from_edges(c * x - s * y + px, s * x + c * y + py, c * x1 - s * y1 + px, s * x1 + c * y1 + py)
 
 
-_FIELDS = ("start", "end", "edge", "length2", "normal", "offset")
+_FIELDS = ("x", "y", "x1", "y1", "ex", "ey", "length2", "nx", "ny", "offset")
 
 
 def stack(sets) -> Polygons:
-    """Several unions, padded to one shape and stacked: arrays (b, q, m, ...)."""
+    """Several unions, padded to one shape and stacked: arrays (b, q, m)."""
     m = max(s.vertices for s in sets)
     q = max(s.count for s in sets)
     padded = [s.padded(m, q) for s in sets]
@@ -120,33 +133,35 @@ def signed_distances(P: Polygons, Q: Polygons) -> np.ndarray:
 
     Parameters
     ----------
-    P : arrays (n, p, k, ...) — the moving union placed at n instants (:meth:`Polygons.placed`).
-    Q : arrays (n, q, m, ...) — the union each instant is measured against.
+    P : arrays (n, p, k) — the moving union placed at n instants (:meth:`Polygons.placed`).
+    Q : arrays (n, q, m) — the union each instant is measured against.
 
     Returns
     -------
     (n,) float, m — the Euclidean distance when apart, minus the penetration depth when overlapping.
     """
+    n, p, k = P.x.shape
+    q, m = Q.x.shape[1:]
     # axes (n, p, q, k, m)
-    px, py = P.start[:, :, None, :, None, 0], P.start[:, :, None, :, None, 1]
-    pnx, pny = P.normal[:, :, None, :, None, 0], P.normal[:, :, None, :, None, 1]
-    pex, pey = P.edge[:, :, None, :, None, 0], P.edge[:, :, None, :, None, 1]
-    qx, qy = Q.start[:, None, :, None, :, 0], Q.start[:, None, :, None, :, 1]
-    qnx, qny = Q.normal[:, None, :, None, :, 0], Q.normal[:, None, :, None, :, 1]
-    qex, qey = Q.edge[:, None, :, None, :, 0], Q.edge[:, None, :, None, :, 1]
+    px, py = P.x[:, :, None, :, None], P.y[:, :, None, :, None]
+    pex, pey = P.ex[:, :, None, :, None], P.ey[:, :, None, :, None]
+    qx, qy = Q.x[:, None, :, None, :], Q.y[:, None, :, None, :]
+    qex, qey = Q.ex[:, None, :, None, :], Q.ey[:, None, :, None, :]
     # separating axes: Q's edge normals (P's vertices beyond each), then P's
-    gap_q = ((px * qnx + py * qny).min(axis=3) - Q.offset[:, None, :, :]).max(axis=3)
-    gap_p = ((qx * pnx + qy * pny).min(axis=4) - P.offset[:, :, None, :]).max(axis=3)
+    gap_q = ((px * Q.nx[:, None, :, None, :] + py * Q.ny[:, None, :, None, :]).min(axis=3)
+             - Q.offset[:, None, :, :]).max(axis=3)
+    gap_p = ((qx * P.nx[:, :, None, :, None] + qy * P.ny[:, :, None, :, None]).min(axis=4)
+             - P.offset[:, :, None, :]).max(axis=3)
     sat = np.maximum(gap_q, gap_p)  # (n, p, q)
     # vertices of P to edges of Q
     xx, xy = px - qx, py - qy
     s = np.clip((xx * qex + xy * qey) / Q.length2[:, None, :, None, :], 0.0, 1.0)
     dx, dy = xx - s * qex, xy - s * qey
-    d1 = (dx * dx + dy * dy).min(axis=(3, 4))
-    # vertices of Q to edges of P
-    yx, yy = qx - px, qy - py
+    d1 = (dx * dx + dy * dy).reshape(n, p, q, k * m).min(axis=3)
+    # vertices of Q to edges of P (Y = −X)
+    yx, yy = -xx, -xy
     s = np.clip((yx * pex + yy * pey) / P.length2[:, :, None, :, None], 0.0, 1.0)
     dx, dy = yx - s * pex, yy - s * pey
-    d2 = (dx * dx + dy * dy).min(axis=(3, 4))
+    d2 = (dx * dx + dy * dy).reshape(n, p, q, k * m).min(axis=3)
     out = np.where(sat > 0.0, np.sqrt(np.minimum(d1, d2)), sat)
-    return out.min(axis=(1, 2))
+    return out.reshape(n, p * q).min(axis=1)

@@ -1,0 +1,222 @@
+"""Benchmark the authoring loop (issue 14): the code before the issue and this checkout, side by side.
+
+Run: ``python tools/bench_compile.py [--base ../i14-base] [--repeats 3] [--big-repeats 1] [--no-big]
+[--kernels] [--agreement]`` (~8 min on 2 cores with the defaults; ``--no-big`` skips the 27-block job, ~4 min).
+
+The peer is the code before issue 14, checked out as a git worktree of the base commit with its own venv::
+
+    git worktree add ../i14-base base-before-wave1
+    (cd ../i14-base && python3 -m venv .venv && .venv/bin/pip install -e ".[test,bench]")
+
+Every measurement runs in a fresh process of the checkout's own interpreter (``tools/_bench_compile_worker.py``
+or the ``cell`` command itself), old and new interleaved, repeated, the median kept; the table gives both
+absolute times, the ratio old / new and the issue's target. The machine is shared: the load average and how
+busy both cores were (``/proc/stat``), and how much of that was this benchmark, are printed at the end.
+
+Targets (issue 14)
+------------------
+compile sort_three   ``compile_job`` of ``tasks/sort_three.yaml`` after the imports, caches cold (``reset_caches``),
+                     the default two scoring workers                                         ≥ 10×
+compile 27 blocks    the same for the 27-block job of ``tools/bench_run.py`` (its generated floor cell)   ≥ 10×
+cell run sort_three  ``cell run tasks/sort_three.yaml`` as a user runs it (images on), wall    ≥ 2×
+warm plan            ``plan_convex`` of the paper's goal and the benchmark goals (``tests/data/base_agreement.json``,
+                     those of ``tools/bench_plan.py``), warm: the median over goals of each goal's median of 3  ≥ 3×
+cell plan            a fresh ``cell plan --goal 0 0.4 150 0 --json``, wall                   ≥ 3×
+cell validate        a fresh ``cell validate parts/block.yaml``, wall (issue 14 item 4, not this change)     ≥ 5×
+
+``--kernels`` adds the alternatives for the clearance kernel (``tools/_bench_kernels.py``); ``--agreement``
+the largest differences of plans, windows and compiles from the base's record (``tools/agreement.py``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+
+
+class Machine:
+    """How busy the two cores were between start and stop, and how much of it was this benchmark's children."""
+
+    def __init__(self):
+        self.loads = []
+        self.t0, self.cpu0 = time.time(), self._cpu()
+        self.kids0 = self._kids()
+
+    @staticmethod
+    def _cpu():
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:]]
+        idle = v[3] + v[4]
+        return sum(v) - idle, sum(v)
+
+    @staticmethod
+    def _kids():
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
+
+    def sample(self):
+        self.loads.append(os.getloadavg()[0])
+
+    def summary(self) -> str:
+        busy0, all0 = self.cpu0
+        busy1, all1 = self._cpu()
+        frac = (busy1 - busy0) / max(all1 - all0, 1)
+        wall = time.time() - self.t0
+        ours = (self._kids() - self.kids0) / (wall * (os.cpu_count() or 1))
+        loads = sorted(self.loads) or [float("nan")]
+        return (f"machine: {os.cpu_count()} cores; both cores {frac:.0%} busy over the {wall / 60:.1f} min of the run, "
+                f"{ours:.0%} of them this benchmark and {max(frac - ours, 0):.0%} others; 1-min load average "
+                f"{loads[0]:.2f}–{loads[-1]:.2f} (median {statistics.median(loads):.2f})")
+
+
+def worker(checkout: Path, *args) -> dict:
+    py = checkout / ".venv" / "bin" / "python"
+    out = subprocess.run([str(py), str(ROOT / "tools" / "_bench_compile_worker.py"), *map(str, args)], cwd=checkout,
+                         capture_output=True, text=True, env={**os.environ, "PYTHONPATH": ""})
+    if out.returncode != 0:
+        raise RuntimeError(f"{checkout.name}: {' '.join(map(str, args))} failed:\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def wall(checkout: Path, *args, ok=(0, 1)) -> float:
+    t = time.perf_counter()
+    out = subprocess.run([str(checkout / ".venv" / "bin" / "cell"), *map(str, args)], cwd=checkout,
+                         capture_output=True, text=True)
+    seconds = time.perf_counter() - t
+    if out.returncode not in ok:
+        raise RuntimeError(f"{checkout.name}: cell {' '.join(map(str, args))} exited {out.returncode}:\n{out.stderr[-2000:]}")
+    return seconds
+
+
+def interleaved(machine: Machine, repeats: int, old, new) -> tuple[list, list]:
+    """old() and new() alternately, ``repeats`` times each (old first on even rounds, new first on odd)."""
+    a, b = [], []
+    for i in range(repeats):
+        for which in ((old, a), (new, b)) if i % 2 == 0 else ((new, b), (old, a)):
+            machine.sample()
+            which[1].append(which[0]())
+    return a, b
+
+
+def row(name: str, old: list[float], new: list[float], target: float, unit: str = "s") -> dict:
+    o, n = statistics.median(old), statistics.median(new)
+    return {"name": name, "old": o, "new": n, "ratio": o / n, "target": target, "unit": unit,
+            "spread": (min(old), max(old), min(new), max(new)), "n": len(old)}
+
+
+def show(rows: list[dict]) -> None:
+    print(f"\n{'target':<22}{'base':>10}{'new':>10}{'ratio':>8}{'goal':>7}  holds   (min–max base | new, repeats)")
+    for r in rows:
+        scale = 1e3 if r["unit"] == "ms" else 1.0
+        lo_o, hi_o, lo_n, hi_n = (v * scale for v in r["spread"])
+        print(f"{r['name']:<22}{r['old'] * scale:>9.3g}{r['unit'][0] if r['unit'] == 's' else ''}"
+              f"{'' if r['unit'] == 's' else ' '}{r['new'] * scale:>9.3g}{r['unit'][0] if r['unit'] == 's' else ' '}"
+              f"{r['ratio']:>7.1f}×{r['target']:>6.0f}×  {'yes' if r['ratio'] >= r['target'] else 'NO ':<6}"
+              f"  ({lo_o:.3g}–{hi_o:.3g} | {lo_n:.3g}–{hi_n:.3g} {r['unit']}, {r['n']}×)")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--base", type=Path, default=ROOT.parent / "i14-base", help="checkout of the base commit (with .venv)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--big-repeats", type=int, default=1, help="repeats of the 27-block compile")
+    ap.add_argument("--no-big", action="store_true", help="skip the 27-block compile")
+    ap.add_argument("--kernels", action="store_true", help="measure the clearance kernel's alternatives")
+    ap.add_argument("--agreement", action="store_true", help="compare plans, windows and compiles with the base's record")
+    args = ap.parse_args(argv)
+    base, new = args.base.resolve(), ROOT
+    for c in (base, new):
+        if not (c / ".venv" / "bin" / "python").exists():
+            ap.error(f"{c} has no .venv (see the docstring)")
+    base_head = subprocess.run(["git", "-C", str(base), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    new_head = subprocess.run(["git", "-C", str(new), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    print(f"bench_compile: base {base} ({base_head}) vs new {new} ({new_head}); {args.repeats} repeats, interleaved")
+    machine = Machine()
+    rows = []
+    tmp = Path(tempfile.mkdtemp(prefix="bench_compile_"))
+    try:
+        job = "tasks/sort_three.yaml"
+        o, n = interleaved(machine, args.repeats, lambda: worker(base, "compile", job), lambda: worker(new, "compile", job))
+        same = all(a["ydot"] == o[0]["ydot"] for a in o) and all(abs(x - y) < 1e-4 for x, y in zip(o[0]["ydot"], n[0]["ydot"]))
+        rows.append(row("compile sort_three", [r["compile_s"] for r in o], [r["compile_s"] for r in n], 10))
+        print(f"compile sort_three: ẏ base {o[0]['ydot']}, new {n[0]['ydot']} ({'same' if same else 'DIFFERENT'});"
+              f" imports before it {statistics.median(r['import_s'] for r in o):.2f} | {statistics.median(r['import_s'] for r in n):.2f} s",
+              flush=True)
+        if not args.no_big:
+            from bench_run import floor_cell, write_project
+
+            big = write_project(tmp / "sort_27", 27, floor_cell(27))
+            o, n = interleaved(machine, args.big_repeats, lambda: worker(base, "compile", big), lambda: worker(new, "compile", big))
+            rows.append(row("compile 27 blocks", [r["compile_s"] for r in o], [r["compile_s"] for r in n], 10))
+            placed = [sum(v is not None for v in r["ydot"]) for r in (o[0], n[0])]
+            print(f"compile 27 blocks: throws with a ẏ base {placed[0]}, new {placed[1]} of 27", flush=True)
+        o, n = interleaved(machine, args.repeats, lambda: wall(base, "run", job, "-o", tmp / "old.mcap", "--force"),
+                           lambda: wall(new, "run", job, "-o", tmp / "new.mcap", "--force"))
+        rows.append(row("cell run sort_three", o, n, 2))
+        goals = ROOT / "tests" / "data" / "base_agreement.json"
+        o, n = interleaved(machine, 1, lambda: worker(base, "plans", goals, 3), lambda: worker(new, "plans", goals, 3))
+        dobj = max(abs(a - b) for a, b in zip(o[0]["objective"], n[0]["objective"]))
+        rows.append(row("warm plan (median)", [statistics.median(o[0]["seconds"])], [statistics.median(n[0]["seconds"])], 3, "ms"))
+        print(f"warm plan: {len(o[0]['seconds'])} goals, largest objective difference {dobj:.1e}; "
+              f"per goal old/new ratio {min(a / b for a, b in zip(o[0]['seconds'], n[0]['seconds'])):.1f}–"
+              f"{max(a / b for a, b in zip(o[0]['seconds'], n[0]['seconds'])):.1f}×", flush=True)
+        plan_args = ("plan", "--goal", "0", "0.4", "150", "0", "--json")
+        o, n = interleaved(machine, max(args.repeats, 5), lambda: wall(base, *plan_args), lambda: wall(new, *plan_args))
+        rows.append(row("cell plan (fresh)", o, n, 3))
+        o, n = interleaved(machine, args.repeats, lambda: worker(base, "plan_split"), lambda: worker(new, "plan_split"))
+        o, n = ({k: statistics.median(r[k] for r in rs) for k in ("import_s", "load_s", "plan_s", "output_s", "warm_plan_s")}
+                for rs in (o, n))
+        cv = [worker(c, "import_cvxpy")["import_s"] for c in (base, new)]
+        print("cell plan, where a fresh process spends its time (median; interpreter start-up not included):")
+        for label, split, cvx in (("base", o, cv[0]), ("new ", n, cv[1])):
+            print(f"  {label}: imports {split['import_s']:.2f} s (cvxpy alone {cvx:.2f} s), loading the cell {split['load_s']:.2f} s, "
+                  f"first plan {split['plan_s']:.3f} s (warm {split['warm_plan_s']:.3f} s: the rest of the first is "
+                  f"building programs), JSON {split['output_s'] * 1e3:.0f} ms")
+        o, n = interleaved(machine, args.repeats, lambda: wall(base, "validate", "parts/block.yaml"),
+                           lambda: wall(new, "validate", "parts/block.yaml"))
+        rows.append(row("cell validate", o, n, 5))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    show(rows)
+    print(machine.summary())
+    if args.kernels:
+        from _bench_kernels import measure
+
+        print("\nclearance kernel alternatives: one round of the sweep (the block at 32 instants vs a pallet of 5 rectangles)")
+        print(f"{'kernel':<34}{'µs/call':>9}{'× ref':>7}{'max |Δ| vs ref':>16}  note")
+        rows_k = measure()
+        ref = rows_k[0][1]
+        for name, us, diff, note in rows_k:
+            if us is None:
+                print(f"{name:<34}{'—':>9}{'':>7}{'':>16}  {note}")
+            else:
+                print(f"{name:<34}{us:>9.0f}{ref / us:>6.1f}×{diff:>16.1e}  {note}")
+    if args.agreement:
+        import agreement
+
+        record = json.loads(agreement.RECORD.read_text())
+        from cell.blas import one_blas_thread
+
+        print("\nagreement with the base's record (largest differences; tolerances: objective "
+              f"{agreement.OBJECTIVE_TOL:g}, ẏ {agreement.YDOT_TOL:g} m/s, clearance {agreement.CLEARANCE_TOL:g} m)")
+        with one_blas_thread():
+            for name, fn in (("plans", agreement.compare_plans), ("windows", agreement.compare_windows),
+                             ("jobs", agreement.compare_jobs)):
+                print(f"  {name}: " + ", ".join(f"{k} {float(v):.1e}" for k, v in fn(record).items()), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
