@@ -40,6 +40,7 @@ import numpy as np
 
 from ..model import ConstraintSet, ThrowModel, throw_constraints
 from ..model.forms import A, B, COS, ONE, SIN, TH, W
+from .phase_plane_lp import reset as reset_lp
 from .phase_plane_lp import solve_lp
 
 DIRECT_LP = True  # LPs straight to Clarabel (:mod:`.phase_plane_lp`); False: every program through cvxpy (benchmarks)
@@ -201,6 +202,7 @@ def reset_caches() -> None:
     a compile, a sweep sample) calls this first.
     """
     _compiled.cache_clear()
+    reset_lp()
 
 
 @lru_cache(maxsize=32)

@@ -104,6 +104,7 @@ class _Pattern:
         self.indices, self.indptr = csc.indices.copy(), csc.indptr.copy()
         self.cones = [clarabel.ZeroConeT(self.n_zero), clarabel.NonnegativeConeT(r - self.n_zero)]
         self.P = sparse.csc_matrix((self.n_var, self.n_var))
+        self.solver, self.tie_break = None, None  # Clarabel's setup of this shape, reused (data updates)
 
 
 @lru_cache(maxsize=32)
@@ -111,9 +112,15 @@ def _pattern(shapes, fixed_groups) -> _Pattern:
     return _Pattern(shapes, fixed_groups)
 
 
+def reset() -> None:
+    """Forget every shape's solver (see :func:`.phase_plane.reset_caches`)."""
+    _pattern.cache_clear()
+
+
 def _settings() -> clarabel.DefaultSettings:
-    s = clarabel.DefaultSettings()  # Clarabel's defaults, as cvxpy passes them
+    s = clarabel.DefaultSettings()  # Clarabel's defaults, as cvxpy passes them, but for presolve:
     s.verbose = False
+    s.presolve_enable = False  # it only drops rows with infinite bounds (none here) and would forbid data updates
     return s
 
 
@@ -145,12 +152,17 @@ def solve_lp(segments, fixed_values: np.ndarray, fixed_groups: tuple[int, ...], 
         values += [left.ravel(), right.ravel(), -np.ones(sw.shape[0])]
         b += [const[:-1].ravel(), const[1:].ravel(), np.zeros(sw.shape[0])]
     data = np.concatenate(values)[pat.perm]
-    A = sparse.csc_matrix((data, pat.indices, pat.indptr), shape=(pat.n_con, pat.n_var))
-    q = np.zeros(pat.n_var)
-    q[:6] = -tie_break
-    q[6] = -1.0
-    solver = clarabel.DefaultSolver(pat.P, q, A, np.concatenate(b), pat.cones, _settings())
-    sol = solver.solve()
+    b = np.concatenate(b)
+    if pat.solver is None:  # the first solve of this shape sets Clarabel up; later ones only swap the numbers
+        A = sparse.csc_matrix((data, pat.indices, pat.indptr), shape=(pat.n_con, pat.n_var))
+        q = np.zeros(pat.n_var)
+        q[:6] = -tie_break
+        q[6] = -1.0
+        pat.solver, pat.tie_break = clarabel.DefaultSolver(pat.P, q, A, b, pat.cones, _settings()), tie_break
+    else:
+        assert pat.tie_break == tie_break  # (part of the cache key)
+        pat.solver.update(A=data, b=b)
+    sol = pat.solver.solve()
     status = STATUS.get(str(sol.status), "solver_error")
     if status not in ("optimal", "optimal_inaccurate"):
         return LPResult(status, -np.inf, -np.inf, np.full(6, -np.inf), ())
