@@ -34,7 +34,7 @@ import numpy as np
 
 from cell.model.flight import release_state
 
-from .polygons import Polygons, signed_distances, stack
+from .polygons import Polygons, signed_distances
 
 TOL_M = 5e-5  # default agreement of the certified bound and the samples [m]
 REL_TOL = 0.02  # far bodies need less: tolerance grows to this fraction of their slack
@@ -292,31 +292,67 @@ def sweep(pieces, motion: Motion, bodies, tol: float = TOL_M, initial: int = 32,
         searches.append(_Search(len(searches), body, t0, T, initial))
         out.append(searches[-1])
     if searches:
-        table = stack([s.body.geometry for s in searches])  # every body's pieces, (b, q, m, ...)
+        table = _Pieces([s.body for s in searches])
         spin = abs(motion.omega) * rho
         for _ in range(max_rounds):
             live = [s for s in searches if s.open]
             if not live:
                 break
-            for s, d, delta in zip(live, *_evaluate(part, table, motion, spin, live)):
+            for s, d, delta in zip(live, *_evaluate(part, rho, table, motion, spin, live)):
                 s.update(d, delta, tol)
         # out of rounds: the intervals still open keep their parents' (looser) bounds
         still = [s for s in searches if s.open]
         if still:
-            for s, d, delta in zip(still, *_evaluate(part, table, motion, spin, still)):
+            for s, d, delta in zip(still, *_evaluate(part, rho, table, motion, spin, still)):
                 s.unresolved = d - delta
         out = [s.result() if isinstance(s, _Search) else s for s in out]
     return ClearanceReport(tuple(out))
 
 
-def _evaluate(part: Polygons, table: Polygons, motion: Motion, spin: float, searches):
-    """Distances at the midpoints of every open interval of ``searches``, and how far each can move: lists per search."""
+class _Pieces:
+    """Every piece of the bodies a sweep searches, in one flat table: (pieces, 1, m) arrays, boxes, owners."""
+
+    def __init__(self, bodies):
+        geoms = [b.geometry for b in bodies]
+        m = max(g.vertices for g in geoms)
+        flat = [g.padded(m, g.count) for g in geoms]  # more vertices (repeats), never more pieces
+        self.poly = Polygons(*(np.concatenate([a for a in f])[:, None, :] for f in zip(*(g.fields() for g in flat))))
+        self.count = np.array([g.count for g in geoms])
+        self.first = np.concatenate([[0], np.cumsum(self.count)[:-1]])
+        x, y = self.poly.x[:, 0], self.poly.y[:, 0]
+        self.lo = np.stack([x.min(axis=1), y.min(axis=1)], axis=1)  # (pieces, 2) box corners [m]
+        self.hi = np.stack([x.max(axis=1), y.max(axis=1)], axis=1)
+
+
+def _evaluate(part: Polygons, rho: float, table: _Pieces, motion: Motion, spin: float, searches):
+    """Distances at the midpoints of every open interval of ``searches``, and how far each can move: lists per search.
+
+    A body's distance is the smallest over its pieces. Each instant measures first the piece whose box is
+    nearest the part's CoM (exactly), then only the pieces that could come closer than that: a piece whose box
+    lies farther than that distance plus ρ_max from the CoM cannot (the part lies within ρ_max of its CoM), so
+    leaving it out changes no distance.
+    """
     lo = np.concatenate([s.lo for s in searches])
     hi = np.concatenate([s.hi for s in searches])
     slot = np.concatenate([np.full(s.lo.size, s.slot) for s in searches])
     mid = 0.5 * (lo + hi)
     p, phi = motion.at(mid)
-    d = signed_distances(part.placed(p, phi), table.take(slot))
+    placed = part.placed(p, phi)
+    # every (instant, piece of its body) pair, and a lower bound on the distance of each from its box
+    count = table.count[slot]
+    inst = np.repeat(np.arange(slot.size), count)
+    piece = np.arange(inst.size) - np.repeat(np.cumsum(count) - count, count) + np.repeat(table.first[slot], count)
+    gap = np.maximum(np.maximum(table.lo[piece] - p[inst], p[inst] - table.hi[piece]), 0.0)
+    bound = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1]) - rho
+    order = np.lexsort((bound, inst))  # by instant, nearest box first
+    head = order[np.concatenate([[0], np.cumsum(count)[:-1]])]  # each instant's nearest piece
+    d = signed_distances(placed, table.poly.take(piece[head]))
+    rest = np.ones(inst.size, bool)
+    rest[head] = False
+    rest &= (bound <= 0.0) | (bound < d[inst] + 1e-12)  # (a margin for the rounding of the bound)
+    if rest.any():
+        near = np.flatnonzero(rest)
+        np.minimum.at(d, inst[near], signed_distances(placed.take(inst[near]), table.poly.take(piece[near])))
     delta = 0.5 * (hi - lo) * (motion.speed_bound(lo, hi) + spin)
     cuts = np.cumsum([s.lo.size for s in searches])[:-1]
     return np.split(d, cuts), np.split(delta, cuts)
