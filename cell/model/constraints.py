@@ -18,6 +18,7 @@ smallest slack of its rows over the instants considered.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
@@ -46,12 +47,12 @@ class ConstraintSet:
     scales: np.ndarray
     speed_side: np.ndarray  # (k,) int: +1 / −1 rows that can bind only for θ̇ ≥ 0 / θ̇ ≤ 0, 0 always
 
-    @property
+    @cached_property  # (asked for at every solve)
     def forward_rows(self) -> np.ndarray:
         """Rows that matter for a motion with θ̇ ≥ 0 (the others are implied there)."""
         return np.flatnonzero(self.speed_side >= 0)
 
-    @property
+    @cached_property
     def grasp_rows(self) -> np.ndarray:
         return np.flatnonzero(np.isin(self.groups, GRASP_GROUPS))
 
