@@ -220,51 +220,6 @@ def static_distance(pieces_a, pieces_b) -> float:
 # --------------------------------------------------------------------------- the sweep
 
 
-class _Search:
-    """The branch and bound over time of one body (see the module docstring), one round at a time.
-
-    Every body of a sweep runs in lockstep: a round evaluates the open
-    intervals of all of them in one batched distance call, then each body
-    keeps or splits its intervals exactly as it would alone.
-    """
-
-    def __init__(self, slot: int, body: Body, t0: float, T: float, initial: int):
-        self.slot, self.body = slot, body
-        self.lo = np.linspace(t0, T, initial + 1)[:-1]
-        self.hi = self.lo + (T - t0) / initial
-        # every interval evaluated so far: its ends and the bound on it
-        self.all_lo, self.all_hi, self.all_lb = np.empty(0), np.empty(0), np.empty(0)
-        self.best_d, self.best_t = np.inf, 0.0
-        self.open = True
-        self.unresolved = np.empty(0)  # bounds of intervals still open when the rounds run out
-
-    def update(self, d: np.ndarray, delta: np.ndarray, tol: float) -> None:
-        """Take the distances ``d`` at the open intervals' midpoints, and ``delta``, how far they can move on them."""
-        lo, hi = self.lo, self.hi
-        k = int(np.argmin(d))
-        if d[k] < self.best_d:
-            self.best_d, self.best_t = float(d[k]), float(0.5 * (lo[k] + hi[k]))
-        all_lo, all_hi = np.concatenate([self.all_lo, lo]), np.concatenate([self.all_hi, hi])
-        all_lb = np.concatenate([self.all_lb, d - delta])
-        slack = self.best_d - self.body.required
-        tol_b = max(tol, REL_TOL * slack) if slack > 50 * tol else tol
-        # split every interval whose bound could still undercut the samples by more than tol_b
-        open_ = all_lb < self.best_d - tol_b
-        if not open_.any():
-            self.all_lo, self.all_hi, self.all_lb, self.open = all_lo, all_hi, all_lb, False
-            return
-        lo, hi = all_lo[open_], all_hi[open_]
-        self.all_lo, self.all_hi, self.all_lb = all_lo[~open_], all_hi[~open_], all_lb[~open_]
-        m = 0.5 * (lo + hi)
-        self.lo, self.hi = np.concatenate([lo, m]), np.concatenate([m, hi])
-
-    def result(self) -> BodyClearance:
-        lb = np.concatenate([self.all_lb, self.unresolved])
-        certified = float(min(lb.min(initial=np.inf), self.best_d))
-        b = self.body
-        return BodyClearance(b.name, b.kind, float(b.required), certified, self.best_d, self.best_t)
-
-
 def sweep(pieces, motion: Motion, bodies, tol: float = TOL_M, initial: int = 32, max_rounds: int = 60) -> ClearanceReport:
     """Certified clearance of the part (convex ``pieces`` (k, 2) in its moving frame, m) along ``motion``.
 
@@ -275,38 +230,113 @@ def sweep(pieces, motion: Motion, bodies, tol: float = TOL_M, initial: int = 32,
     initial : intervals the flight is cut into before refining.
     """
     pieces = tuple(np.asarray(p, float) for p in pieces)
-    part = Polygons.of(pieces)
     rho = max(float(np.linalg.norm(p, axis=1).max()) for p in pieces)
     T = float(motion.duration)
-    out: list[BodyClearance | _Search] = []  # in the order given; searches resolved below
-    searches: list[_Search] = []
+    out: list[BodyClearance | int] = []  # in the order given; the index of a body searched below
+    searched: list[Body] = []
+    starts: list[float] = []
     bodies = tuple(bodies)
-    starts = [min(max(float(body.after), 0.0), T) for body in bodies]
-    broad = _broad_bounds(motion, bodies, starts, rho)
-    for body, t0, far in zip(bodies, starts, broad):
+    first = [min(max(float(body.after), 0.0), T) for body in bodies]
+    broad = _broad_bounds(motion, bodies, first, rho)
+    for body, t0, far in zip(bodies, first, broad):
         if t0 >= T:
             continue  # the body appears only after the flight's end
         if far - body.required > FAR_M:
             out.append(BodyClearance(body.name, body.kind, float(body.required), far, float("nan"), float("nan")))
             continue
-        searches.append(_Search(len(searches), body, t0, T, initial))
-        out.append(searches[-1])
-    if searches:
-        table = _Pieces([s.body for s in searches])
-        spin = abs(motion.omega) * rho
-        for _ in range(max_rounds):
-            live = [s for s in searches if s.open]
-            if not live:
-                break
-            for s, d, delta in zip(live, *_evaluate(part, rho, table, motion, spin, live)):
-                s.update(d, delta, tol)
-        # out of rounds: the intervals still open keep their parents' (looser) bounds
-        still = [s for s in searches if s.open]
-        if still:
-            for s, d, delta in zip(still, *_evaluate(part, rho, table, motion, spin, still)):
-                s.unresolved = d - delta
-        out = [s.result() if isinstance(s, _Search) else s for s in out]
+        out.append(len(searched))
+        searched.append(body)
+        starts.append(t0)
+    if searched:
+        found = _BranchAndBound(Polygons.of(pieces), rho, motion, searched, starts, T, initial, tol).run(max_rounds)
+        out = [found[o] if isinstance(o, int) else o for o in out]
     return ClearanceReport(tuple(out))
+
+
+class _BranchAndBound:
+    """The branch and bound over time (see the module docstring) of every searched body at once.
+
+    Each body keeps, in the order the one-body search keeps them, the intervals it has closed (their ends
+    and lower bounds) and those still open. A round evaluates the open intervals of every body in one
+    batched distance call; then each body, in arrays segmented by body, takes its smallest sample, closes
+    the intervals whose bound cannot undercut it by more than its tolerance, and halves the others — the
+    same decisions, in the same order, as a search of that body alone.
+    """
+
+    def __init__(self, part: Polygons, rho: float, motion: Motion, bodies, starts, T: float, initial: int, tol: float):
+        self.part, self.rho, self.motion, self.tol = part, rho, motion, tol
+        self.table = _Pieces(bodies)
+        self.bodies = bodies
+        self.required = np.array([float(b.required) for b in bodies])
+        n = len(bodies)
+        self.best_d, self.best_t = np.full(n, np.inf), np.zeros(n)
+        self.spin = abs(motion.omega) * rho
+        # open intervals, grouped by body (each body's in its own order)
+        lo = [np.linspace(t0, T, initial + 1)[:-1] for t0 in starts]
+        self.lo = np.concatenate(lo)
+        self.hi = np.concatenate([v + (T - t0) / initial for v, t0 in zip(lo, starts)])
+        self.body = np.repeat(np.arange(n), initial)
+        self.up = np.full(self.lo.size, np.inf)  # an upper bound on each open interval's distance (from its parent)
+        # closed intervals: ends, distance at the midpoint, how far it can move, bound, owner (grouped by body, in order)
+        self.c_lo, self.c_hi, self.c_d, self.c_delta, self.c_lb = (np.empty(0) for _ in range(5))
+        self.c_body = np.empty(0, int)
+        self.unresolved_lb, self.unresolved_body = np.empty(0), np.empty(0, int)
+
+    def run(self, max_rounds: int) -> list[BodyClearance]:
+        for _ in range(max_rounds):
+            if self.lo.size == 0:
+                break
+            self._round()
+        if self.lo.size:  # out of rounds: the intervals still open keep their parents' (looser) bounds
+            d, delta = self._evaluate()
+            self.unresolved_lb, self.unresolved_body = d - delta, self.body
+        n = len(self.bodies)
+        lb = np.full(n, np.inf)
+        np.minimum.at(lb, self.c_body, self.c_lb)
+        np.minimum.at(lb, self.unresolved_body, self.unresolved_lb)
+        certified = np.minimum(lb, self.best_d)
+        return [BodyClearance(b.name, b.kind, float(b.required), float(c), float(d), float(t))
+                for b, c, d, t in zip(self.bodies, certified, self.best_d, self.best_t)]
+
+    def _round(self) -> None:
+        d, delta = self._evaluate()
+        lo, hi, body = self.lo, self.hi, self.body
+        # each body's smallest sample this round (its first, on ties) improves its best if smaller
+        seg = np.flatnonzero(np.r_[True, body[1:] != body[:-1]])
+        owners = body[seg]
+        smallest = np.minimum.reduceat(d, seg)
+        first = seg + np.array([int(np.argmax(d[a:b] == m)) for a, b, m in zip(seg, np.r_[seg[1:], d.size], smallest)])
+        better = smallest < self.best_d[owners]
+        self.best_d[owners[better]] = smallest[better]
+        self.best_t[owners[better]] = 0.5 * (lo[first[better]] + hi[first[better]])
+        # every interval of the live bodies, closed ones first, then this round's (stable: each body's own order)
+        live = np.zeros(len(self.bodies), bool)
+        live[owners] = True
+        keep = ~live[self.c_body]  # the closed intervals of bodies already done stay as they are
+        order = np.argsort(np.concatenate([self.c_body[~keep], body]), kind="stable")
+        a_lo, a_hi, a_d, a_delta, a_lb, a_body = (np.concatenate([c[~keep], v])[order] for c, v in (
+            (self.c_lo, lo), (self.c_hi, hi), (self.c_d, d), (self.c_delta, delta), (self.c_lb, d - delta),
+            (self.c_body, body)))
+        slack = self.best_d - self.required
+        tol_b = np.where(slack > 50 * self.tol, np.maximum(self.tol, REL_TOL * slack), self.tol)
+        # split every interval whose bound could still undercut the samples by more than tol_b
+        open_ = a_lb < (self.best_d - tol_b)[a_body]
+        closed = ~open_
+        self.c_lo, self.c_hi, self.c_d, self.c_delta, self.c_lb, self.c_body = (
+            np.concatenate([c[keep], a[closed]]) for c, a in (
+                (self.c_lo, a_lo), (self.c_hi, a_hi), (self.c_d, a_d), (self.c_delta, a_delta), (self.c_lb, a_lb),
+                (self.c_body, a_body)))
+        o_lo, o_hi, o_body = a_lo[open_], a_hi[open_], a_body[open_]
+        # a half's midpoint lies within its parent's interval: its distance is at most the parent's plus how far
+        # the part can move on the parent (the same bound as below, the other way)
+        o_up = a_d[open_] + a_delta[open_]
+        m = 0.5 * (o_lo + o_hi)
+        order = np.argsort(np.concatenate([o_body, o_body]), kind="stable")  # each body: its left halves, then its right
+        self.lo, self.hi, self.body, self.up = (np.concatenate(v)[order] for v in (
+            (o_lo, m), (m, o_hi), (o_body, o_body), (o_up, o_up)))
+
+    def _evaluate(self):
+        return _evaluate(self.part, self.rho, self.table, self.motion, self.spin, self.lo, self.hi, self.body, self.up)
 
 
 class _Pieces:
@@ -324,38 +354,30 @@ class _Pieces:
         self.hi = np.stack([x.max(axis=1), y.max(axis=1)], axis=1)
 
 
-def _evaluate(part: Polygons, rho: float, table: _Pieces, motion: Motion, spin: float, searches):
-    """Distances at the midpoints of every open interval of ``searches``, and how far each can move: lists per search.
+def _evaluate(part: Polygons, rho: float, table: _Pieces, motion: Motion, spin: float, lo, hi, slot, up):
+    """Distances at the midpoints of intervals [lo, hi] (n,) of bodies ``slot`` (n,), and how far the part can move on each.
 
-    A body's distance is the smallest over its pieces. Each instant measures first the piece whose box is
-    nearest the part's CoM (exactly), then only the pieces that could come closer than that: a piece whose box
-    lies farther than that distance plus ρ_max from the CoM cannot (the part lies within ρ_max of its CoM), so
-    leaving it out changes no distance.
+    A body's distance is the smallest over its pieces; ``up`` (n,) bounds it from above (the parent
+    interval's distance plus how far the part moves on it; inf for none). A piece whose box lies farther
+    than ``up`` plus ρ_max from the part's CoM cannot be the nearest (the part lies within ρ_max of its CoM):
+    leaving it out changes no distance, and most pieces of most bodies are left out after the first round.
     """
-    lo = np.concatenate([s.lo for s in searches])
-    hi = np.concatenate([s.hi for s in searches])
-    slot = np.concatenate([np.full(s.lo.size, s.slot) for s in searches])
     mid = 0.5 * (lo + hi)
     p, phi = motion.at(mid)
-    placed = part.placed(p, phi)
     # every (instant, piece of its body) pair, and a lower bound on the distance of each from its box
     count = table.count[slot]
     inst = np.repeat(np.arange(slot.size), count)
     piece = np.arange(inst.size) - np.repeat(np.cumsum(count) - count, count) + np.repeat(table.first[slot], count)
     gap = np.maximum(np.maximum(table.lo[piece] - p[inst], p[inst] - table.hi[piece]), 0.0)
     bound = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1]) - rho
-    order = np.lexsort((bound, inst))  # by instant, nearest box first
-    head = order[np.concatenate([[0], np.cumsum(count)[:-1]])]  # each instant's nearest piece
-    d = signed_distances(placed, table.poly.take(piece[head]))
-    rest = np.ones(inst.size, bool)
-    rest[head] = False
-    rest &= (bound <= 0.0) | (bound < d[inst] + 1e-12)  # (a margin for the rounding of the bound)
-    if rest.any():
-        near = np.flatnonzero(rest)
-        np.minimum.at(d, inst[near], signed_distances(placed.take(inst[near]), table.poly.take(piece[near])))
-    delta = 0.5 * (hi - lo) * (motion.speed_bound(lo, hi) + spin)
-    cuts = np.cumsum([s.lo.size for s in searches])[:-1]
-    return np.split(d, cuts), np.split(delta, cuts)
+    near = (bound <= 0.0) | (bound < up[inst] + 1e-12)  # (a margin for the rounding of both bounds)
+    if not near.all():
+        lost = np.bincount(inst[near], minlength=slot.size) == 0  # (cannot happen but through rounding: keep all)
+        near |= lost[inst]
+    near = np.flatnonzero(near)
+    d = np.full(slot.size, np.inf)
+    np.minimum.at(d, inst[near], signed_distances(part.placed(p[inst[near]], phi[inst[near]]), table.poly.take(piece[near])))
+    return d, 0.5 * (hi - lo) * (motion.speed_bound(lo, hi) + spin)
 
 
 def _broad_bounds(motion: Motion, bodies, starts, rho: float) -> list[float]:
