@@ -71,6 +71,8 @@ class _BrokenModel:
     def releases(self, goal):
         raise ZeroDivisionError("a solver bug")
 
+    feasible_releases = releases
+
 
 def test_a_planner_that_raises_gives_a_failed_plan_not_an_exception():
     result = plan(_BrokenModel(), PAPER_GOAL)

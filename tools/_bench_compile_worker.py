@@ -28,7 +28,9 @@ def compile_(job_path: str) -> dict:
         compiled = compile_job(job)
         seconds = time.perf_counter() - t
     return {"import_s": t_import, "compile_s": seconds, "feasible": compiled.feasible,
-            "ydot": [g.ydot for g in compiled.goals]}
+            "ydot": [g.ydot for g in compiled.goals], "target": [g.target for g in compiled.goals],
+            "windows": [[[w.lo, w.hi] for w in g.windows] for g in compiled.goals],
+            "margin": [g.plan.objective if g.plan is not None else None for g in compiled.goals]}
 
 
 def plans(goals_json: str, repeats: str) -> dict:

@@ -110,6 +110,21 @@ def interleaved(machine: Machine, repeats: int, old, new) -> tuple[list, list]:
     return a, b
 
 
+def compare_compiles(old: dict, new: dict) -> str:
+    """How two compiles of one job differ: throws, targets, the largest |Δẏ|, |Δ window edge|, |Δ margin|."""
+    same_targets = old["target"] == new["target"]
+    pairs = [(a, b) for a, b in zip(old["ydot"], new["ydot"]) if a is not None and b is not None]
+    dy = max((abs(a - b) for a, b in pairs), default=0.0)
+    dw = max((abs(x - y) for wa, wb in zip(old["windows"], new["windows"]) if len(wa) == len(wb)
+              for a, b in zip(wa, wb) for x, y in zip(a, b)), default=0.0)
+    counts = sum(len(wa) != len(wb) for wa, wb in zip(old["windows"], new["windows"]))
+    dm = max((abs(a - b) for a, b in zip(old["margin"], new["margin"]) if a is not None and b is not None), default=0.0)
+    thrown = [sum(v is not None for v in r["ydot"]) for r in (old, new)]
+    return (f"throws with a ẏ {thrown[0]} | {thrown[1]} of {len(old['ydot'])}, targets {'same' if same_targets else 'DIFFERENT'}, "
+            f"max |Δẏ| {dy:.1e} m/s, max |Δ window edge| {dw:.1e} m/s ({counts} goals with other window counts), "
+            f"max |Δ margin| {dm:.1e}")
+
+
 def row(name: str, old: list[float], new: list[float], target: float, unit: str = "s") -> dict:
     o, n = statistics.median(old), statistics.median(new)
     return {"name": name, "old": o, "new": n, "ratio": o / n, "target": target, "unit": unit,
@@ -119,12 +134,11 @@ def row(name: str, old: list[float], new: list[float], target: float, unit: str 
 def show(rows: list[dict]) -> None:
     print(f"\n{'target':<22}{'base':>10}{'new':>10}{'ratio':>8}{'goal':>7}  holds   (min–max base | new, repeats)")
     for r in rows:
-        scale = 1e3 if r["unit"] == "ms" else 1.0
+        scale, unit = (1e3, "ms") if r["unit"] == "ms" else (1.0, "s")
         lo_o, hi_o, lo_n, hi_n = (v * scale for v in r["spread"])
-        print(f"{r['name']:<22}{r['old'] * scale:>9.3g}{r['unit'][0] if r['unit'] == 's' else ''}"
-              f"{'' if r['unit'] == 's' else ' '}{r['new'] * scale:>9.3g}{r['unit'][0] if r['unit'] == 's' else ' '}"
-              f"{r['ratio']:>7.1f}×{r['target']:>6.0f}×  {'yes' if r['ratio'] >= r['target'] else 'NO ':<6}"
-              f"  ({lo_o:.3g}–{hi_o:.3g} | {lo_n:.3g}–{hi_n:.3g} {r['unit']}, {r['n']}×)")
+        print(f"{r['name']:<22}{r['old'] * scale:>7.3g} {unit:<2}{r['new'] * scale:>7.3g} {unit:<2}"
+              f"{r['ratio']:>7.1f}×{r['target']:>6.0f}×  {'yes' if r['ratio'] >= r['target'] else 'NO':<6}"
+              f"  ({lo_o:.3g}–{hi_o:.3g} | {lo_n:.3g}–{hi_n:.3g} {unit}, {r['n']}×)")
 
 
 def main(argv=None) -> int:
@@ -149,19 +163,16 @@ def main(argv=None) -> int:
     try:
         job = "tasks/sort_three.yaml"
         o, n = interleaved(machine, args.repeats, lambda: worker(base, "compile", job), lambda: worker(new, "compile", job))
-        same = all(a["ydot"] == o[0]["ydot"] for a in o) and all(abs(x - y) < 1e-4 for x, y in zip(o[0]["ydot"], n[0]["ydot"]))
         rows.append(row("compile sort_three", [r["compile_s"] for r in o], [r["compile_s"] for r in n], 10))
-        print(f"compile sort_three: ẏ base {o[0]['ydot']}, new {n[0]['ydot']} ({'same' if same else 'DIFFERENT'});"
-              f" imports before it {statistics.median(r['import_s'] for r in o):.2f} | {statistics.median(r['import_s'] for r in n):.2f} s",
-              flush=True)
+        print(f"compile sort_three: {compare_compiles(o[0], n[0])}; imports before it "
+              f"{statistics.median(r['import_s'] for r in o):.2f} | {statistics.median(r['import_s'] for r in n):.2f} s", flush=True)
         if not args.no_big:
             from bench_run import floor_cell, write_project
 
             big = write_project(tmp / "sort_27", 27, floor_cell(27))
             o, n = interleaved(machine, args.big_repeats, lambda: worker(base, "compile", big), lambda: worker(new, "compile", big))
             rows.append(row("compile 27 blocks", [r["compile_s"] for r in o], [r["compile_s"] for r in n], 10))
-            placed = [sum(v is not None for v in r["ydot"]) for r in (o[0], n[0])]
-            print(f"compile 27 blocks: throws with a ẏ base {placed[0]}, new {placed[1]} of 27", flush=True)
+            print(f"compile 27 blocks: {compare_compiles(o[0], n[0])}", flush=True)
         o, n = interleaved(machine, args.repeats, lambda: wall(base, "run", job, "-o", tmp / "old.mcap", "--force"),
                            lambda: wall(new, "run", job, "-o", tmp / "new.mcap", "--force"))
         rows.append(row("cell run sort_three", o, n, 2))

@@ -22,7 +22,11 @@ requirement, so a collision can never slip between samples.
 
 Signed distance between convex polygons: the exact Euclidean distance when
 they are apart (vertex–edge pairs both ways), minus the penetration depth
-(the separating-axis overlap on the edge normals) when they overlap.
+(the separating-axis overlap on the edge normals) when they overlap. It is
+computed in batches (:mod:`cell.task.polygons`): every body of a sweep runs
+its branch and bound in lockstep, and a round measures every open interval
+of every body in one array operation — the same numbers as the one-pair code
+kept in ``tests/clearance_reference.py``.
 """
 
 from __future__ import annotations
