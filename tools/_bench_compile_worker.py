@@ -24,17 +24,27 @@ def compile_(job_path: str) -> dict:
     job = load_job(job_path)
     with one_blas_thread():
         reset_caches()
+        cpu = _cpu()
         t = time.perf_counter()
         compiled = compile_job(job)
         seconds = time.perf_counter() - t
-    return {"import_s": t_import, "compile_s": seconds, "feasible": compiled.feasible,
+        cpu = _cpu() - cpu  # this process and the scoring workers it forked (reaped by the end of the compile)
+    return {"import_s": t_import, "compile_s": seconds, "cpu_s": cpu, "feasible": compiled.feasible,
             "ydot": [g.ydot for g in compiled.goals], "target": [g.target for g in compiled.goals],
             "windows": [[[w.lo, w.hi] for w in g.windows] for g in compiled.goals],
             "margin": [g.plan.objective if g.plan is not None else None for g in compiled.goals]}
 
 
+def _cpu() -> float:
+    import resource
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
 def plans(goals_json: str, repeats: str) -> dict:
-    """Warm certified plans: per goal one call to warm up, then the median of ``repeats`` calls."""
+    """Warm certified plans: per goal one call to warm up, then the fastest of ``repeats`` calls (the least disturbed
+    by the other processes of a shared machine)."""
     import numpy as np
 
     from cell.blas import one_blas_thread
@@ -54,7 +64,7 @@ def plans(goals_json: str, repeats: str) -> dict:
                 t = time.perf_counter()
                 res = plan_convex(model, z, ConvexOptions())
                 times.append(time.perf_counter() - t)
-            out_t.append(float(np.median(times)))
+            out_t.append(float(np.min(times)))
             out_obj.append(float(res.objective))
     return {"seconds": out_t, "objective": out_obj}
 

@@ -1,7 +1,8 @@
 """Benchmark the authoring loop (issue 14): the code before the issue and this checkout, side by side.
 
 Run: ``python tools/bench_compile.py [--base ../i14-base] [--repeats 3] [--big-repeats 1] [--no-big]
-[--kernels] [--agreement]`` (~8 min on 2 cores with the defaults; ``--no-big`` skips the 27-block job, ~4 min).
+[--kernels] [--agreement]`` (~13 min on a shared 2-core machine with the defaults, ~7 of them the base's 27-block compile;
+``--no-big`` skips that job).
 
 The peer is the code before issue 14, checked out as a git worktree of the base commit with its own venv::
 
@@ -20,9 +21,13 @@ compile sort_three   ``compile_job`` of ``tasks/sort_three.yaml`` after the impo
 compile 27 blocks    the same for the 27-block job of ``tools/bench_run.py`` (its generated floor cell)   ≥ 10×
 cell run sort_three  ``cell run tasks/sort_three.yaml`` as a user runs it (images on), wall    ≥ 2×
 warm plan            ``plan_convex`` of the paper's goal and the benchmark goals (``tests/data/base_agreement.json``,
-                     those of ``tools/bench_plan.py``), warm: the median over goals of each goal's median of 3  ≥ 3×
+                     those of ``tools/bench_plan.py``), warm: per goal the fastest of 5 calls after a warm-up,
+                     the median over goals                                                   ≥ 3×
 cell plan            a fresh ``cell plan --goal 0 0.4 150 0 --json``, wall                   ≥ 3×
 cell validate        a fresh ``cell validate parts/block.yaml``, wall (issue 14 item 4, not this change)     ≥ 5×
+
+The compile rows are followed by their CPU time (the process and the scoring workers it forks), which the other
+processes of a shared machine disturb less than the wall time.
 
 ``--kernels`` adds the alternatives for the clearance kernel (``tools/_bench_kernels.py``); ``--agreement``
 the largest differences of plans, windows and compiles from the base's record (``tools/agreement.py``).
@@ -164,6 +169,7 @@ def main(argv=None) -> int:
         job = "tasks/sort_three.yaml"
         o, n = interleaved(machine, args.repeats, lambda: worker(base, "compile", job), lambda: worker(new, "compile", job))
         rows.append(row("compile sort_three", [r["compile_s"] for r in o], [r["compile_s"] for r in n], 10))
+        rows.append(row("  (its CPU time)", [r["cpu_s"] for r in o], [r["cpu_s"] for r in n], 10))
         print(f"compile sort_three: {compare_compiles(o[0], n[0])}; imports before it "
               f"{statistics.median(r['import_s'] for r in o):.2f} | {statistics.median(r['import_s'] for r in n):.2f} s", flush=True)
         if not args.no_big:
@@ -172,17 +178,21 @@ def main(argv=None) -> int:
             big = write_project(tmp / "sort_27", 27, floor_cell(27))
             o, n = interleaved(machine, args.big_repeats, lambda: worker(base, "compile", big), lambda: worker(new, "compile", big))
             rows.append(row("compile 27 blocks", [r["compile_s"] for r in o], [r["compile_s"] for r in n], 10))
+            rows.append(row("  (its CPU time)", [r["cpu_s"] for r in o], [r["cpu_s"] for r in n], 10))
             print(f"compile 27 blocks: {compare_compiles(o[0], n[0])}", flush=True)
         o, n = interleaved(machine, args.repeats, lambda: wall(base, "run", job, "-o", tmp / "old.mcap", "--force"),
                            lambda: wall(new, "run", job, "-o", tmp / "new.mcap", "--force"))
         rows.append(row("cell run sort_three", o, n, 2))
         goals = ROOT / "tests" / "data" / "base_agreement.json"
-        o, n = interleaved(machine, 1, lambda: worker(base, "plans", goals, 3), lambda: worker(new, "plans", goals, 3))
-        dobj = max(abs(a - b) for a, b in zip(o[0]["objective"], n[0]["objective"]))
-        rows.append(row("warm plan (median)", [statistics.median(o[0]["seconds"])], [statistics.median(n[0]["seconds"])], 3, "ms"))
-        print(f"warm plan: {len(o[0]['seconds'])} goals, largest objective difference {dobj:.1e}; "
-              f"per goal old/new ratio {min(a / b for a, b in zip(o[0]['seconds'], n[0]['seconds'])):.1f}–"
-              f"{max(a / b for a, b in zip(o[0]['seconds'], n[0]['seconds'])):.1f}×", flush=True)
+        o, n = interleaved(machine, args.repeats, lambda: worker(base, "plans", goals, 5), lambda: worker(new, "plans", goals, 5))
+        dobj = max(abs(a - b) for x, y in zip(o, n) for a, b in zip(x["objective"], y["objective"]))
+        rows.append(row("warm plan (median)", [statistics.median(r["seconds"]) for r in o],
+                        [statistics.median(r["seconds"]) for r in n], 3, "ms"))
+        per_goal = [statistics.median(x["seconds"][i] for x in o) / statistics.median(y["seconds"][i] for y in n)
+                    for i in range(len(o[0]["seconds"]))]
+        print(f"warm plan: {len(per_goal)} goals (each: the fastest of 5 warm calls; median over goals; median over "
+              f"{args.repeats} processes each), largest objective difference {dobj:.1e}; per goal old/new "
+              f"{min(per_goal):.1f}–{max(per_goal):.1f}×", flush=True)
         plan_args = ("plan", "--goal", "0", "0.4", "150", "0", "--json")
         o, n = interleaved(machine, max(args.repeats, 5), lambda: wall(base, *plan_args), lambda: wall(new, *plan_args))
         rows.append(row("cell plan (fresh)", o, n, 3))
