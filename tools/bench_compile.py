@@ -29,8 +29,19 @@ cell validate        a fresh ``cell validate parts/block.yaml``, wall (issue 14 
 The compile rows are followed by their CPU time (the process and the scoring workers it forks), which the other
 processes of a shared machine disturb less than the wall time.
 
-``--kernels`` adds the alternatives for the clearance kernel (``tools/_bench_kernels.py``); ``--agreement``
-the largest differences of plans, windows and compiles from the base's record (``tools/agreement.py``).
+``--kernels`` adds the alternatives for the clearance kernel (``tools/_bench_kernels.py``; numba, shapely,
+coal and python-fcl are measured when installed: ``pip install -e ".[kernels]"``); ``--agreement`` the
+largest differences of plans, windows and compiles from the base's record (``tools/agreement.py``).
+
+Measured 2026-12-17 (``--repeats 3 --kernels --agreement``; both cores 99 % busy, 48 % of it other engineers'
+processes; base 45e6b1d, new 2c2fb4f)
+------------------------------------------------------------------------------------------------------------
+compile sort_three 11.6 → 3.63 s (3.2×; CPU 11.8 → 3.6 s), compile 27 blocks 201 → 84.6 s (2.4×), cell run
+19.6 → 8.88 s (2.2×), warm plan 76.6 → 46.7 ms (1.6×), fresh cell plan 1.96 → 2.05 s (1.0×: 1.2 s of it
+imports, 0.75 s cvxpy alone; the first plan 0.14 → 0.05 s), cell validate 2.55 → 2.4 s (1.1×). Every compile
+identical to the base's (ẏ, windows, targets; margins to 3e-15). What is left: in a compile the ẏ probes
+(flight inverse ~1.5 ms, certified sweep ~3 ms each) and Clarabel's own iterations; in a warm plan Clarabel's
+solve (35 %), not cvxpy any more; in a fresh ``cell plan`` the imports (issue 14 item 4).
 """
 
 from __future__ import annotations
