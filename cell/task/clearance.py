@@ -22,7 +22,11 @@ requirement, so a collision can never slip between samples.
 
 Signed distance between convex polygons: the exact Euclidean distance when
 they are apart (vertex–edge pairs both ways), minus the penetration depth
-(the separating-axis overlap on the edge normals) when they overlap.
+(the separating-axis overlap on the edge normals) when they overlap. It is
+computed in batches (:mod:`cell.task.polygons`): every body of a sweep runs
+its branch and bound in lockstep, and a round measures every open interval
+of every body in one array operation — the same numbers as the one-pair code
+kept in ``tests/clearance_reference.py``.
 """
 
 from __future__ import annotations
@@ -33,6 +37,8 @@ from functools import cached_property
 import numpy as np
 
 from cell.model.flight import release_state
+
+from .polygons import Polygons, signed_distances
 
 TOL_M = 5e-5  # default agreement of the certified bound and the samples [m]
 REL_TOL = 0.02  # far bodies need less: tolerance grows to this fraction of their slack
@@ -65,6 +71,11 @@ class Body:
         """(2, 2) axis-aligned bounds [[x_min, y_min], [x_max, y_max]] [m]."""
         points = np.concatenate([np.asarray(p, float) for p in self.pieces])
         return np.stack([points.min(axis=0), points.max(axis=0)])
+
+    @cached_property
+    def geometry(self) -> Polygons:
+        """The pieces as padded arrays (edges, normals, offsets), computed once per body."""
+        return Polygons.of(self.pieces)
 
 
 @dataclass(frozen=True)
@@ -174,13 +185,6 @@ class ClearanceReport:
 # --------------------------------------------------------------------------- signed distance
 
 
-def _outward_normals(poly: np.ndarray) -> np.ndarray:
-    """Unit outward normals of a CCW polygon's edges (i → i+1), same shape as ``poly`` (..., k, 2)."""
-    e = np.roll(poly, -1, axis=-2) - poly
-    n = np.stack([e[..., 1], -e[..., 0]], axis=-1)
-    return n / np.linalg.norm(n, axis=-1, keepdims=True)
-
-
 def signed_distance(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
     """Signed distance between a moving convex polygon and a static one.
 
@@ -194,25 +198,9 @@ def signed_distance(P: np.ndarray, Q: np.ndarray) -> np.ndarray:
     (n,) float, m — the Euclidean distance when apart, minus the penetration depth when overlapping.
     """
     P = np.asarray(P, float)
-    Q = np.asarray(Q, float)
-    nQ = _outward_normals(Q)  # (m, 2)
-    hQ = np.sum(Q * nQ, axis=1)  # (m,) edge offsets
-    gap_q = (np.einsum("nkd,md->nkm", P, nQ).min(axis=1) - hQ).max(axis=1)
-    nP = _outward_normals(P)  # (n, k, 2)
-    hP = np.sum(P * nP, axis=2)  # (n, k)
-    gap_p = (np.einsum("md,nkd->nkm", Q, nP).min(axis=2) - hP).max(axis=1)
-    sat = np.maximum(gap_q, gap_p)
-    # vertices of P to edges of Q
-    A, E = Q, np.roll(Q, -1, axis=0) - Q
-    X = P[:, :, None, :] - A  # (n, k, m, 2)
-    s = np.clip(np.einsum("nkmd,md->nkm", X, E) / np.sum(E * E, axis=1), 0.0, 1.0)
-    d1 = np.linalg.norm(X - s[..., None] * E, axis=-1).min(axis=(1, 2))
-    # vertices of Q to edges of P
-    EP = np.roll(P, -1, axis=1) - P  # (n, k, 2)
-    Y = Q[None, None, :, :] - P[:, :, None, :]  # (n, k, m, 2)
-    s = np.clip(np.einsum("nkmd,nkd->nkm", Y, EP) / np.sum(EP * EP, axis=2)[..., None], 0.0, 1.0)
-    d2 = np.linalg.norm(Y - s[..., None] * EP[:, :, None, :], axis=-1).min(axis=(1, 2))
-    return np.where(sat > 0.0, np.minimum(d1, d2), sat)
+    Pn = np.roll(P, -1, axis=1)
+    moving = Polygons.from_edges(P[:, None, :, 0], P[:, None, :, 1], Pn[:, None, :, 0], Pn[:, None, :, 1])  # (n, 1, k)
+    return signed_distances(moving, Polygons.of([Q]).repeated(len(P)))
 
 
 def place(piece: np.ndarray, p: np.ndarray, phi: np.ndarray) -> np.ndarray:
@@ -225,18 +213,12 @@ def place(piece: np.ndarray, p: np.ndarray, phi: np.ndarray) -> np.ndarray:
 def body_distance(pieces, body: Body, motion: Motion, t) -> np.ndarray:
     """(n,) signed distance between the part (its ``pieces`` in its moving frame) and ``body`` at times t."""
     p, phi = motion.at(t)
-    out = np.full(len(p), np.inf)
-    for piece in pieces:
-        placed = place(np.asarray(piece, float), p, phi)
-        for q in body.pieces:
-            out = np.minimum(out, signed_distance(placed, q))
-    return out
+    return signed_distances(Polygons.of(pieces).placed(p, phi), body.geometry.repeated(len(p)))
 
 
 def static_distance(pieces_a, pieces_b) -> float:
     """Signed distance between two unions of convex polygons that do not move [m]."""
-    return min(float(signed_distance(np.asarray(a, float)[None], np.asarray(b, float))[0])
-               for a in pieces_a for b in pieces_b)
+    return float(signed_distances(Polygons.of(pieces_a).repeated(1), Polygons.of(pieces_b).repeated(1))[0])
 
 
 # --------------------------------------------------------------------------- the sweep
@@ -254,59 +236,167 @@ def sweep(pieces, motion: Motion, bodies, tol: float = TOL_M, initial: int = 32,
     pieces = tuple(np.asarray(p, float) for p in pieces)
     rho = max(float(np.linalg.norm(p, axis=1).max()) for p in pieces)
     T = float(motion.duration)
-    out = []
-    for body in bodies:
-        t0 = min(max(float(body.after), 0.0), T)
+    out: list[BodyClearance | int] = []  # in the order given; the index of a body searched below
+    searched: list[Body] = []
+    starts: list[float] = []
+    bodies = tuple(bodies)
+    first = [min(max(float(body.after), 0.0), T) for body in bodies]
+    broad = _broad_bounds(motion, bodies, first, rho)
+    for body, t0, far in zip(bodies, first, broad):
         if t0 >= T:
             continue  # the body appears only after the flight's end
-        far = _broad_bound(motion, body, t0, rho)
         if far - body.required > FAR_M:
             out.append(BodyClearance(body.name, body.kind, float(body.required), far, float("nan"), float("nan")))
             continue
-        lo = np.linspace(t0, T, initial + 1)[:-1]
-        hi = lo + (T - t0) / initial
-        # every interval evaluated so far: its ends and the bound on it
-        all_lo, all_hi, all_lb = np.empty(0), np.empty(0), np.empty(0)
-        best_d, best_t = np.inf, 0.0
-        for _ in range(max_rounds):
-            mid = 0.5 * (lo + hi)
-            d = body_distance(pieces, body, motion, mid)
-            delta = 0.5 * (hi - lo) * (motion.speed_bound(lo, hi) + abs(motion.omega) * rho)
-            k = int(np.argmin(d))
-            if d[k] < best_d:
-                best_d, best_t = float(d[k]), float(mid[k])
-            all_lo, all_hi = np.concatenate([all_lo, lo]), np.concatenate([all_hi, hi])
-            all_lb = np.concatenate([all_lb, d - delta])
-            slack = best_d - body.required
-            tol_b = max(tol, REL_TOL * slack) if slack > 50 * tol else tol
-            # split every interval whose bound could still undercut the samples by more than tol_b
-            open_ = all_lb < best_d - tol_b
-            if not open_.any():
-                break
-            lo, hi = all_lo[open_], all_hi[open_]
-            all_lo, all_hi, all_lb = all_lo[~open_], all_hi[~open_], all_lb[~open_]
-            m = 0.5 * (lo + hi)
-            lo, hi = np.concatenate([lo, m]), np.concatenate([m, hi])
-        else:
-            # out of rounds: the intervals still open keep their parents' (looser) bounds
-            all_lb = np.concatenate([all_lb, _bounds(lo, hi, pieces, body, motion, rho)])
-        certified = float(min(all_lb.min(initial=np.inf), best_d))
-        out.append(BodyClearance(body.name, body.kind, float(body.required), certified, best_d, best_t))
+        out.append(len(searched))
+        searched.append(body)
+        starts.append(t0)
+    if searched:
+        found = _BranchAndBound(Polygons.of(pieces), rho, motion, searched, starts, T, initial, tol).run(max_rounds)
+        out = [found[o] if isinstance(o, int) else o for o in out]
     return ClearanceReport(tuple(out))
 
 
-def _broad_bound(motion: Motion, body: Body, t0: float, rho: float) -> float:
-    """A lower bound on the distance [m] between the part (within ``rho`` of its CoM) and ``body`` on [t0, duration]:
-    the gap between the body's box and the boxes of the CoM's path, less ``rho``."""
-    edges = np.linspace(t0, motion.duration, BROAD_SEGMENTS + 1)
-    low, high = motion.boxes(edges[:-1], edges[1:])
-    box = body.box
-    gap = np.maximum(np.maximum(box[0] - high, low - box[1]), 0.0)  # (n, 2) per axis, 0 where they overlap
-    return float(np.linalg.norm(gap, axis=1).min()) - rho
+class _BranchAndBound:
+    """The branch and bound over time (see the module docstring) of every searched body at once.
+
+    Each body keeps, in the order the one-body search keeps them, the intervals it has closed (their ends
+    and lower bounds) and those still open. A round evaluates the open intervals of every body in one
+    batched distance call; then each body, in arrays segmented by body, takes its smallest sample, closes
+    the intervals whose bound cannot undercut it by more than its tolerance, and halves the others — the
+    same decisions, in the same order, as a search of that body alone.
+    """
+
+    def __init__(self, part: Polygons, rho: float, motion: Motion, bodies, starts, T: float, initial: int, tol: float):
+        self.part, self.rho, self.motion, self.tol = part, rho, motion, tol
+        self.table = _Pieces(bodies)
+        self.bodies = bodies
+        self.required = np.array([float(b.required) for b in bodies])
+        n = len(bodies)
+        self.best_d, self.best_t = np.full(n, np.inf), np.zeros(n)
+        self.spin = abs(motion.omega) * rho
+        # open intervals, grouped by body (each body's in its own order)
+        lo = [np.linspace(t0, T, initial + 1)[:-1] for t0 in starts]
+        self.lo = np.concatenate(lo)
+        self.hi = np.concatenate([v + (T - t0) / initial for v, t0 in zip(lo, starts)])
+        self.body = np.repeat(np.arange(n), initial)
+        self.up = np.full(self.lo.size, np.inf)  # an upper bound on each open interval's distance (from its parent)
+        # closed intervals: ends, distance at the midpoint, how far it can move, bound, owner (grouped by body, in order)
+        self.c_lo, self.c_hi, self.c_d, self.c_delta, self.c_lb = (np.empty(0) for _ in range(5))
+        self.c_body = np.empty(0, int)
+        self.unresolved_lb, self.unresolved_body = np.empty(0), np.empty(0, int)
+
+    def run(self, max_rounds: int) -> list[BodyClearance]:
+        for _ in range(max_rounds):
+            if self.lo.size == 0:
+                break
+            self._round()
+        if self.lo.size:  # out of rounds: the intervals still open keep their parents' (looser) bounds
+            d, delta = self._evaluate()
+            self.unresolved_lb, self.unresolved_body = d - delta, self.body
+        n = len(self.bodies)
+        lb = np.full(n, np.inf)
+        np.minimum.at(lb, self.c_body, self.c_lb)
+        np.minimum.at(lb, self.unresolved_body, self.unresolved_lb)
+        certified = np.minimum(lb, self.best_d)
+        return [BodyClearance(b.name, b.kind, float(b.required), float(c), float(d), float(t))
+                for b, c, d, t in zip(self.bodies, certified, self.best_d, self.best_t)]
+
+    def _round(self) -> None:
+        d, delta = self._evaluate()
+        lo, hi, body = self.lo, self.hi, self.body
+        # each body's smallest sample this round (its first, on ties) improves its best if smaller
+        seg = np.flatnonzero(np.r_[True, body[1:] != body[:-1]])
+        owners = body[seg]
+        smallest = np.minimum.reduceat(d, seg)
+        first = seg + np.array([int(np.argmax(d[a:b] == m)) for a, b, m in zip(seg, np.r_[seg[1:], d.size], smallest)])
+        better = smallest < self.best_d[owners]
+        self.best_d[owners[better]] = smallest[better]
+        self.best_t[owners[better]] = 0.5 * (lo[first[better]] + hi[first[better]])
+        # every interval of the live bodies, closed ones first, then this round's (stable: each body's own order)
+        live = np.zeros(len(self.bodies), bool)
+        live[owners] = True
+        keep = ~live[self.c_body]  # the closed intervals of bodies already done stay as they are
+        order = np.argsort(np.concatenate([self.c_body[~keep], body]), kind="stable")
+        a_lo, a_hi, a_d, a_delta, a_lb, a_body = (np.concatenate([c[~keep], v])[order] for c, v in (
+            (self.c_lo, lo), (self.c_hi, hi), (self.c_d, d), (self.c_delta, delta), (self.c_lb, d - delta),
+            (self.c_body, body)))
+        slack = self.best_d - self.required
+        tol_b = np.where(slack > 50 * self.tol, np.maximum(self.tol, REL_TOL * slack), self.tol)
+        # split every interval whose bound could still undercut the samples by more than tol_b
+        open_ = a_lb < (self.best_d - tol_b)[a_body]
+        closed = ~open_
+        self.c_lo, self.c_hi, self.c_d, self.c_delta, self.c_lb, self.c_body = (
+            np.concatenate([c[keep], a[closed]]) for c, a in (
+                (self.c_lo, a_lo), (self.c_hi, a_hi), (self.c_d, a_d), (self.c_delta, a_delta), (self.c_lb, a_lb),
+                (self.c_body, a_body)))
+        o_lo, o_hi, o_body = a_lo[open_], a_hi[open_], a_body[open_]
+        # a half's midpoint lies within its parent's interval: its distance is at most the parent's plus how far
+        # the part can move on the parent (the same bound as below, the other way)
+        o_up = a_d[open_] + a_delta[open_]
+        m = 0.5 * (o_lo + o_hi)
+        order = np.argsort(np.concatenate([o_body, o_body]), kind="stable")  # each body: its left halves, then its right
+        self.lo, self.hi, self.body, self.up = (np.concatenate(v)[order] for v in (
+            (o_lo, m), (m, o_hi), (o_body, o_body), (o_up, o_up)))
+
+    def _evaluate(self):
+        return _evaluate(self.part, self.rho, self.table, self.motion, self.spin, self.lo, self.hi, self.body, self.up)
 
 
-def _bounds(lo, hi, pieces, body, motion, rho) -> np.ndarray:
+class _Pieces:
+    """Every piece of the bodies a sweep searches, in one flat table: (pieces, 1, m) arrays, boxes, owners."""
+
+    def __init__(self, bodies):
+        geoms = [b.geometry for b in bodies]
+        m = max(g.vertices for g in geoms)
+        flat = [g.padded(m, g.count) for g in geoms]  # more vertices (repeats), never more pieces
+        self.poly = Polygons(*(np.concatenate([a for a in f])[:, None, :] for f in zip(*(g.fields() for g in flat))))
+        self.count = np.array([g.count for g in geoms])
+        self.first = np.concatenate([[0], np.cumsum(self.count)[:-1]])
+        x, y = self.poly.x[:, 0], self.poly.y[:, 0]
+        self.lo = np.stack([x.min(axis=1), y.min(axis=1)], axis=1)  # (pieces, 2) box corners [m]
+        self.hi = np.stack([x.max(axis=1), y.max(axis=1)], axis=1)
+
+
+def _evaluate(part: Polygons, rho: float, table: _Pieces, motion: Motion, spin: float, lo, hi, slot, up):
+    """Distances at the midpoints of intervals [lo, hi] (n,) of bodies ``slot`` (n,), and how far the part can move on each.
+
+    A body's distance is the smallest over its pieces; ``up`` (n,) bounds it from above (the parent
+    interval's distance plus how far the part moves on it; inf for none). A piece whose box lies farther
+    than ``up`` plus ρ_max from the part's CoM cannot be the nearest (the part lies within ρ_max of its CoM):
+    leaving it out changes no distance, and most pieces of most bodies are left out after the first round.
+    """
     mid = 0.5 * (lo + hi)
-    delta = 0.5 * (hi - lo) * (motion.speed_bound(lo, hi) + abs(motion.omega) * rho)
-    return body_distance(pieces, body, motion, mid) - delta
+    p, phi = motion.at(mid)
+    # every (instant, piece of its body) pair, and a lower bound on the distance of each from its box
+    count = table.count[slot]
+    inst = np.repeat(np.arange(slot.size), count)
+    piece = np.arange(inst.size) - np.repeat(np.cumsum(count) - count, count) + np.repeat(table.first[slot], count)
+    gap = np.maximum(np.maximum(table.lo[piece] - p[inst], p[inst] - table.hi[piece]), 0.0)
+    bound = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1]) - rho
+    near = (bound <= 0.0) | (bound < up[inst] + 1e-12)  # (a margin for the rounding of both bounds)
+    if not near.all():
+        lost = np.bincount(inst[near], minlength=slot.size) == 0  # (cannot happen but through rounding: keep all)
+        near |= lost[inst]
+    near = np.flatnonzero(near)
+    d = np.full(slot.size, np.inf)
+    np.minimum.at(d, inst[near], signed_distances(part.placed(p[inst[near]], phi[inst[near]]), table.poly.take(piece[near])))
+    return d, 0.5 * (hi - lo) * (motion.speed_bound(lo, hi) + spin)
 
+
+def _broad_bounds(motion: Motion, bodies, starts, rho: float) -> list[float]:
+    """For each body, a lower bound on the distance [m] between the part (within ``rho`` of its CoM) and the body on
+    [its start, duration]: the gap between the body's box and the boxes of the CoM's path, less ``rho``."""
+    out = [np.inf] * len(bodies)
+    for t0 in sorted(set(starts)):
+        if t0 >= motion.duration:
+            continue
+        edges = np.linspace(t0, motion.duration, BROAD_SEGMENTS + 1)
+        low, high = motion.boxes(edges[:-1], edges[1:])  # (s, 2)
+        which = [i for i, t in enumerate(starts) if t == t0]
+        box = np.stack([bodies[i].box for i in which])[:, :, None, :]  # (b, 2, 1, 2)
+        gap = np.maximum(np.maximum(box[:, 0] - high, low - box[:, 1]), 0.0)  # (b, s, 2) per axis, 0 where they overlap
+        far = np.sqrt(gap[..., 0] * gap[..., 0] + gap[..., 1] * gap[..., 1]).min(axis=1) - rho
+        for i, f in zip(which, far):
+            out[i] = float(f)
+    return out

@@ -1,0 +1,254 @@
+"""Benchmark the authoring loop (issue 14): the code before the issue and this checkout, side by side.
+
+Run: ``python tools/bench_compile.py [--base ../i14-base] [--repeats 3] [--big-repeats 1] [--no-big]
+[--kernels] [--agreement]`` (~13 min on a shared 2-core machine with the defaults, ~7 of them the base's 27-block compile;
+``--no-big`` skips that job).
+
+The peer is the code before issue 14, checked out as a git worktree of the base commit with its own venv::
+
+    git worktree add ../i14-base base-before-wave1
+    (cd ../i14-base && python3 -m venv .venv && .venv/bin/pip install -e ".[test,bench]")
+
+Every measurement runs in a fresh process of the checkout's own interpreter (``tools/_bench_compile_worker.py``
+or the ``cell`` command itself), old and new interleaved, repeated, the median kept; the table gives both
+absolute times, the ratio old / new and the issue's target. The machine is shared: the load average and how
+busy both cores were (``/proc/stat``), and how much of that was this benchmark, are printed at the end.
+
+Targets (issue 14)
+------------------
+compile sort_three   ``compile_job`` of ``tasks/sort_three.yaml`` after the imports, caches cold (``reset_caches``),
+                     the default two scoring workers                                         ≥ 10×
+compile 27 blocks    the same for the 27-block job of ``tools/bench_run.py`` (its generated floor cell)   ≥ 10×
+cell run sort_three  ``cell run tasks/sort_three.yaml`` as a user runs it (images on), wall    ≥ 2×
+warm plan            ``plan_convex`` of the paper's goal and the benchmark goals (``tests/data/base_agreement.json``,
+                     those of ``tools/bench_plan.py``), warm: per goal the fastest of 5 calls after a warm-up,
+                     the median over goals                                                   ≥ 3×
+cell plan            a fresh ``cell plan --goal 0 0.4 150 0 --json``, wall                   ≥ 3×
+cell validate        a fresh ``cell validate parts/block.yaml``, wall (issue 14 item 4, not this change)     ≥ 5×
+
+The compile rows are followed by their CPU time (the process and the scoring workers it forks), which the other
+processes of a shared machine disturb less than the wall time.
+
+``--kernels`` adds the alternatives for the clearance kernel (``tools/_bench_kernels.py``; numba, shapely,
+coal and python-fcl are measured when installed: ``pip install -e ".[kernels]"``); ``--agreement`` the
+largest differences of plans, windows and compiles from the base's record (``tools/agreement.py``).
+
+Measured 2026-12-17 (``--repeats 3 --kernels --agreement``; both cores 99 % busy, 48 % of it other engineers'
+processes; base 45e6b1d, new 2c2fb4f)
+------------------------------------------------------------------------------------------------------------
+compile sort_three 11.6 → 3.63 s (3.2×; CPU 11.8 → 3.6 s), compile 27 blocks 201 → 84.6 s (2.4×), cell run
+19.6 → 8.88 s (2.2×), warm plan 76.6 → 46.7 ms (1.6×), fresh cell plan 1.96 → 2.05 s (1.0×: 1.2 s of it
+imports, 0.75 s cvxpy alone; the first plan 0.14 → 0.05 s), cell validate 2.55 → 2.4 s (1.1×). Every compile
+identical to the base's (ẏ, windows, targets; margins to 3e-15). What is left: in a compile the ẏ probes
+(flight inverse ~1.5 ms, certified sweep ~3 ms each) and Clarabel's own iterations; in a warm plan Clarabel's
+solve (35 %), not cvxpy any more; in a fresh ``cell plan`` the imports (issue 14 item 4).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tools"))
+
+
+class Machine:
+    """How busy the two cores were between start and stop, and how much of it was this benchmark's children."""
+
+    def __init__(self):
+        self.loads = []
+        self.t0, self.cpu0 = time.time(), self._cpu()
+        self.kids0 = self._kids()
+
+    @staticmethod
+    def _cpu():
+        with open("/proc/stat") as f:
+            v = [int(x) for x in f.readline().split()[1:]]
+        idle = v[3] + v[4]
+        return sum(v) - idle, sum(v)
+
+    @staticmethod
+    def _kids():
+        r = resource.getrusage(resource.RUSAGE_CHILDREN)
+        return r.ru_utime + r.ru_stime
+
+    def sample(self):
+        self.loads.append(os.getloadavg()[0])
+
+    def summary(self) -> str:
+        busy0, all0 = self.cpu0
+        busy1, all1 = self._cpu()
+        frac = (busy1 - busy0) / max(all1 - all0, 1)
+        wall = time.time() - self.t0
+        ours = (self._kids() - self.kids0) / (wall * (os.cpu_count() or 1))
+        loads = sorted(self.loads) or [float("nan")]
+        return (f"machine: {os.cpu_count()} cores; both cores {frac:.0%} busy over the {wall / 60:.1f} min of the run, "
+                f"{ours:.0%} of them this benchmark and {max(frac - ours, 0):.0%} others; 1-min load average "
+                f"{loads[0]:.2f}–{loads[-1]:.2f} (median {statistics.median(loads):.2f})")
+
+
+def worker(checkout: Path, *args) -> dict:
+    py = checkout / ".venv" / "bin" / "python"
+    out = subprocess.run([str(py), str(ROOT / "tools" / "_bench_compile_worker.py"), *map(str, args)], cwd=checkout,
+                         capture_output=True, text=True, env={**os.environ, "PYTHONPATH": ""})
+    if out.returncode != 0:
+        raise RuntimeError(f"{checkout.name}: {' '.join(map(str, args))} failed:\n{out.stderr[-2000:]}")
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def wall(checkout: Path, *args, ok=(0, 1)) -> float:
+    t = time.perf_counter()
+    out = subprocess.run([str(checkout / ".venv" / "bin" / "cell"), *map(str, args)], cwd=checkout,
+                         capture_output=True, text=True)
+    seconds = time.perf_counter() - t
+    if out.returncode not in ok:
+        raise RuntimeError(f"{checkout.name}: cell {' '.join(map(str, args))} exited {out.returncode}:\n{out.stderr[-2000:]}")
+    return seconds
+
+
+def interleaved(machine: Machine, repeats: int, old, new) -> tuple[list, list]:
+    """old() and new() alternately, ``repeats`` times each (old first on even rounds, new first on odd)."""
+    a, b = [], []
+    for i in range(repeats):
+        for which in ((old, a), (new, b)) if i % 2 == 0 else ((new, b), (old, a)):
+            machine.sample()
+            which[1].append(which[0]())
+    return a, b
+
+
+def compare_compiles(old: dict, new: dict) -> str:
+    """How two compiles of one job differ: throws, targets, the largest |Δẏ|, |Δ window edge|, |Δ margin|."""
+    same_targets = old["target"] == new["target"]
+    pairs = [(a, b) for a, b in zip(old["ydot"], new["ydot"]) if a is not None and b is not None]
+    dy = max((abs(a - b) for a, b in pairs), default=0.0)
+    dw = max((abs(x - y) for wa, wb in zip(old["windows"], new["windows"]) if len(wa) == len(wb)
+              for a, b in zip(wa, wb) for x, y in zip(a, b)), default=0.0)
+    counts = sum(len(wa) != len(wb) for wa, wb in zip(old["windows"], new["windows"]))
+    dm = max((abs(a - b) for a, b in zip(old["margin"], new["margin"]) if a is not None and b is not None), default=0.0)
+    thrown = [sum(v is not None for v in r["ydot"]) for r in (old, new)]
+    return (f"throws with a ẏ {thrown[0]} | {thrown[1]} of {len(old['ydot'])}, targets {'same' if same_targets else 'DIFFERENT'}, "
+            f"max |Δẏ| {dy:.1e} m/s, max |Δ window edge| {dw:.1e} m/s ({counts} goals with other window counts), "
+            f"max |Δ margin| {dm:.1e}")
+
+
+def row(name: str, old: list[float], new: list[float], target: float, unit: str = "s") -> dict:
+    o, n = statistics.median(old), statistics.median(new)
+    return {"name": name, "old": o, "new": n, "ratio": o / n, "target": target, "unit": unit,
+            "spread": (min(old), max(old), min(new), max(new)), "n": len(old)}
+
+
+def show(rows: list[dict]) -> None:
+    print(f"\n{'target':<22}{'base':>10}{'new':>10}{'ratio':>8}{'goal':>7}  holds   (min–max base | new, repeats)")
+    for r in rows:
+        scale, unit = (1e3, "ms") if r["unit"] == "ms" else (1.0, "s")
+        lo_o, hi_o, lo_n, hi_n = (v * scale for v in r["spread"])
+        print(f"{r['name']:<22}{r['old'] * scale:>7.3g} {unit:<2}{r['new'] * scale:>7.3g} {unit:<2}"
+              f"{r['ratio']:>7.1f}×{r['target']:>6.0f}×  {'yes' if r['ratio'] >= r['target'] else 'NO':<6}"
+              f"  ({lo_o:.3g}–{hi_o:.3g} | {lo_n:.3g}–{hi_n:.3g} {unit}, {r['n']}×)")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--base", type=Path, default=ROOT.parent / "i14-base", help="checkout of the base commit (with .venv)")
+    ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--big-repeats", type=int, default=1, help="repeats of the 27-block compile")
+    ap.add_argument("--no-big", action="store_true", help="skip the 27-block compile")
+    ap.add_argument("--kernels", action="store_true", help="measure the clearance kernel's alternatives")
+    ap.add_argument("--agreement", action="store_true", help="compare plans, windows and compiles with the base's record")
+    args = ap.parse_args(argv)
+    base, new = args.base.resolve(), ROOT
+    for c in (base, new):
+        if not (c / ".venv" / "bin" / "python").exists():
+            ap.error(f"{c} has no .venv (see the docstring)")
+    base_head = subprocess.run(["git", "-C", str(base), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    new_head = subprocess.run(["git", "-C", str(new), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
+    print(f"bench_compile: base {base} ({base_head}) vs new {new} ({new_head}); {args.repeats} repeats, interleaved")
+    machine = Machine()
+    rows = []
+    tmp = Path(tempfile.mkdtemp(prefix="bench_compile_"))
+    try:
+        job = "tasks/sort_three.yaml"
+        o, n = interleaved(machine, args.repeats, lambda: worker(base, "compile", job), lambda: worker(new, "compile", job))
+        rows.append(row("compile sort_three", [r["compile_s"] for r in o], [r["compile_s"] for r in n], 10))
+        rows.append(row("  (its CPU time)", [r["cpu_s"] for r in o], [r["cpu_s"] for r in n], 10))
+        print(f"compile sort_three: {compare_compiles(o[0], n[0])}; imports before it "
+              f"{statistics.median(r['import_s'] for r in o):.2f} | {statistics.median(r['import_s'] for r in n):.2f} s", flush=True)
+        if not args.no_big:
+            from bench_run import floor_cell, write_project
+
+            big = write_project(tmp / "sort_27", 27, floor_cell(27))
+            o, n = interleaved(machine, args.big_repeats, lambda: worker(base, "compile", big), lambda: worker(new, "compile", big))
+            rows.append(row("compile 27 blocks", [r["compile_s"] for r in o], [r["compile_s"] for r in n], 10))
+            rows.append(row("  (its CPU time)", [r["cpu_s"] for r in o], [r["cpu_s"] for r in n], 10))
+            print(f"compile 27 blocks: {compare_compiles(o[0], n[0])}", flush=True)
+        o, n = interleaved(machine, args.repeats, lambda: wall(base, "run", job, "-o", tmp / "old.mcap", "--force"),
+                           lambda: wall(new, "run", job, "-o", tmp / "new.mcap", "--force"))
+        rows.append(row("cell run sort_three", o, n, 2))
+        goals = ROOT / "tests" / "data" / "base_agreement.json"
+        o, n = interleaved(machine, args.repeats, lambda: worker(base, "plans", goals, 5), lambda: worker(new, "plans", goals, 5))
+        dobj = max(abs(a - b) for x, y in zip(o, n) for a, b in zip(x["objective"], y["objective"]))
+        rows.append(row("warm plan (median)", [statistics.median(r["seconds"]) for r in o],
+                        [statistics.median(r["seconds"]) for r in n], 3, "ms"))
+        per_goal = [statistics.median(x["seconds"][i] for x in o) / statistics.median(y["seconds"][i] for y in n)
+                    for i in range(len(o[0]["seconds"]))]
+        print(f"warm plan: {len(per_goal)} goals (each: the fastest of 5 warm calls; median over goals; median over "
+              f"{args.repeats} processes each), largest objective difference {dobj:.1e}; per goal old/new "
+              f"{min(per_goal):.1f}–{max(per_goal):.1f}×", flush=True)
+        plan_args = ("plan", "--goal", "0", "0.4", "150", "0", "--json")
+        o, n = interleaved(machine, max(args.repeats, 5), lambda: wall(base, *plan_args), lambda: wall(new, *plan_args))
+        rows.append(row("cell plan (fresh)", o, n, 3))
+        o, n = interleaved(machine, args.repeats, lambda: worker(base, "plan_split"), lambda: worker(new, "plan_split"))
+        o, n = ({k: statistics.median(r[k] for r in rs) for k in ("import_s", "load_s", "plan_s", "output_s", "warm_plan_s")}
+                for rs in (o, n))
+        cv = [worker(c, "import_cvxpy")["import_s"] for c in (base, new)]
+        print("cell plan, where a fresh process spends its time (median; interpreter start-up not included):")
+        for label, split, cvx in (("base", o, cv[0]), ("new ", n, cv[1])):
+            print(f"  {label}: imports {split['import_s']:.2f} s (cvxpy alone {cvx:.2f} s), loading the cell {split['load_s']:.2f} s, "
+                  f"first plan {split['plan_s']:.3f} s (warm {split['warm_plan_s']:.3f} s: the rest of the first is "
+                  f"building programs), JSON {split['output_s'] * 1e3:.0f} ms")
+        o, n = interleaved(machine, args.repeats, lambda: wall(base, "validate", "parts/block.yaml"),
+                           lambda: wall(new, "validate", "parts/block.yaml"))
+        rows.append(row("cell validate", o, n, 5))
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    show(rows)
+    print(machine.summary())
+    if args.kernels:
+        from _bench_kernels import measure
+
+        print("\nclearance kernel alternatives: one round of the sweep (the block at 32 instants vs a pallet of 5 rectangles)")
+        print(f"{'kernel':<34}{'µs/call':>9}{'× ref':>7}{'max |Δ| vs ref':>16}  note")
+        rows_k = measure()
+        ref = rows_k[0][1]
+        for name, us, diff, note in rows_k:
+            if us is None:
+                print(f"{name:<34}{'—':>9}{'':>7}{'':>16}  {note}")
+            else:
+                print(f"{name:<34}{us:>9.0f}{ref / us:>6.1f}×{diff:>16.1e}  {note}")
+    if args.agreement:
+        import agreement
+
+        record = json.loads(agreement.RECORD.read_text())
+        from cell.blas import one_blas_thread
+
+        print("\nagreement with the base's record (largest differences; tolerances: objective "
+              f"{agreement.OBJECTIVE_TOL:g}, ẏ {agreement.YDOT_TOL:g} m/s, clearance {agreement.CLEARANCE_TOL:g} m)")
+        with one_blas_thread():
+            for name, fn in (("plans", agreement.compare_plans), ("windows", agreement.compare_windows),
+                             ("jobs", agreement.compare_jobs)):
+                print(f"  {name}: " + ", ".join(f"{k} {float(v):.1e}" for k, v in fn(record).items()), flush=True)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
