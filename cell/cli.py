@@ -58,7 +58,7 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args) -> int:
-    from .task.errors import CellInputError
+    from .task.files.errors import CellInputError
 
     try:
         return args.run(args)

@@ -49,7 +49,7 @@ def run_cli(capsys, *argv):
 def paper_cell():
     """The default layout's nominal model, plant and block: (model, plant spec, part body)."""
     from cell.task import load_layout, load_part, throw_model
-    from cell.task.load import part_body, plant_spec
+    from cell.task.files.load import part_body, plant_spec
 
     layout, part = load_layout(), load_part()
     return throw_model(layout, part), plant_spec(layout), part_body(part)
@@ -58,7 +58,7 @@ def paper_cell():
 @pytest.fixture(scope="session")
 def paper_trial(paper_cell):
     """The paper's throw on the default plant, simulated once per test run: (the plan, its ground-truth record)."""
-    from cell.learn.sim_thrower import command_from_plan
+    from cell.run.sim_thrower import command_from_plan
     from cell.plan import plan
     from cell.sim.plant import Plant
 

@@ -70,11 +70,11 @@ def test_too_few_frames_is_a_failed_measurement_not_an_exception():
 
 
 def test_the_camera_samples_the_plant_at_its_rate_in_its_window():
-    from cell.learn.sim_thrower import command_from_plan
+    from cell.run.sim_thrower import command_from_plan
     from cell.plan import plan
     from cell.sim.plant import Plant
     from cell.task import load_layout, load_part, throw_model
-    from cell.task.load import part_body, plant_spec
+    from cell.task.files.load import part_body, plant_spec
 
     from conftest import PAPER_GOAL
 

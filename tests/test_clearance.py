@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cell.task.clearance import REL_TOL, TOL_M, Body, Motion, signed_distance, static_distance, sweep
-from cell.task.planar import convex_hull, rectangle
-from cell.task.scene import PalletBody, pallet_body
-from cell.task.schema_cell import Pallet
+from cell.task.geometry.clearance import REL_TOL, TOL_M, Body, Motion, signed_distance, static_distance, sweep
+from cell.task.geometry.planar import convex_hull, rectangle
+from cell.task.geometry.scene import PalletBody, pallet_body
+from cell.task.files.schema_cell import Pallet
 
 # --------------------------------------------------------------------------- an independent signed distance
 
@@ -183,7 +183,7 @@ def test_the_target_counts_only_outside_its_mouth():
 
 def test_the_broad_phase_bound_never_exceeds_the_certified_distance():
     """Far bodies are not sampled; the bound reported for them must still be a lower bound on the true distance."""
-    from cell.task.clearance import FAR_M
+    from cell.task.geometry.clearance import FAR_M
 
     rng = np.random.default_rng(5)
     culled = 0

@@ -14,10 +14,10 @@ import pytest
 from cell.cli import main
 from cell.model import flight_map, wrap_angle
 from cell.task import load_layout, load_part, throw_model
-from cell.task.assign import assign
-from cell.task.clearance import Motion, sweep
-from cell.task.compile import flying_pieces
-from cell.task.job import load_job
+from cell.task.compile.assign import assign
+from cell.task.geometry.clearance import Motion, sweep
+from cell.task.compile.compiler import flying_pieces
+from cell.task.compile.job import load_job
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -105,7 +105,7 @@ def test_third_window_edges_are_the_named_pallets(sort_three):
 
 
 def _bodies_of_third(job):
-    from cell.task.scene import Placed, held_in
+    from cell.task.geometry.scene import Placed, held_in
 
     block = job.parts["block"]
     placed = [Placed(f"block in {n.name}", block, held_in(block, n, n.name).X_WF, n.R_NP) for n in job.scene.nests[:2]]
@@ -199,7 +199,7 @@ def test_assign_is_not_first_come():
 
 def test_sorting_assigns_then_throws_in_order_with_placed_parts_as_obstacles(monkeypatch):
     """The sorting loop with the planner stubbed out: optimal assignment, earlier parts as obstacles, re-assignment."""
-    import cell.task.compile as C
+    import cell.task.compile.compiler as C
 
     job = load_job(ROOT / "tasks/sort_three.yaml")
     nests = ("pallet_A[0]", "pallet_B[0]", "pallet_C[0]")

@@ -252,7 +252,7 @@ def test_outliers_on_the_plant_camera(paper_cell, paper_throw_record):
 
 
 def test_frame_drops_are_counted_and_too_many_end_learning_not_the_run(paper_cell):
-    from cell.learn.sim_thrower import SimThrower
+    from cell.run.sim_thrower import SimThrower
     from cell.sim.plant import Plant
 
     model, spec, body = paper_cell
@@ -285,7 +285,7 @@ def _radius_change(record) -> float:
 
 
 def test_a_part_slipping_on_the_arm_is_reported_per_trial(paper_cell):
-    from cell.learn.sim_thrower import SimThrower
+    from cell.run.sim_thrower import SimThrower
     from cell.sim.plant import Plant
 
     model, spec, body = paper_cell
@@ -316,10 +316,10 @@ def _events(messages) -> list[str]:
 
 @pytest.fixture(scope="module")
 def paper_job():
-    from cell.task.compile import compile_job
-    from cell.task.job import load_job
+    from cell.task.compile.compiler import compile_job
+    from cell.task.compile.job import load_job
 
-    from cell.task.load import plant_spec
+    from cell.task.files.load import plant_spec
 
     job = load_job(PAPER_JOB)
     return job, compile_job(job), plant_spec(job.layout)

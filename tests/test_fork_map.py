@@ -14,7 +14,7 @@ import textwrap
 import time
 from pathlib import Path
 
-from cell.task.fork_map import fork_map
+from cell.task.compile.fork_map import fork_map
 
 ROOT = Path(__file__).resolve().parents[1]
 _STARTED: list[int] = []
@@ -45,7 +45,7 @@ def test_workers_die_with_their_caller(tmp_path):
     pids = tmp_path / "pids"
     script.write_text(textwrap.dedent(f"""
         import os, time
-        from cell.task.fork_map import fork_map
+        from cell.task.compile.fork_map import fork_map
         def work(x):
             with open({str(pids)!r}, "a") as f:
                 f.write(f"{{os.getpid()}}\\n")
@@ -79,9 +79,9 @@ def test_a_compile_on_two_workers_gives_the_same_numbers_in_any_process():
     """``cell compile`` in a process of its own and a compile here after other work (cold programs, as a run
     starts) agree to the last bit: the pool's split and its cold start leave no trace in the results."""
     from cell.plan import reset_caches
-    from cell.task.compile import compile_job
-    from cell.task.job import load_job
-    from cell.task.report import job_to_dict
+    from cell.task.compile.compiler import compile_job
+    from cell.task.compile.job import load_job
+    from cell.task.compile.output import job_to_dict
 
     job = ROOT / "tasks/sort_three.yaml"
     proc = subprocess.run([sys.executable, "-m", "cell", "compile", str(job), "--json"], capture_output=True,

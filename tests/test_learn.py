@@ -102,14 +102,14 @@ def test_orientation_errors_are_wrapped():
 @pytest.fixture(scope="module")
 def paper_cell():
     from cell.task import load_layout, load_part, throw_model
-    from cell.task.load import part_body, plant_spec
+    from cell.task.files.load import part_body, plant_spec
 
     layout, part = load_layout(), load_part()
     return throw_model(layout, part), plant_spec(layout), part_body(part)
 
 
 def learn_on_plant(cell, goal, seed=0, trials=8):
-    from cell.learn.sim_thrower import SimThrower
+    from cell.run.sim_thrower import SimThrower
     from cell.sim.plant import Plant
 
     model, spec, body = cell

@@ -21,8 +21,8 @@ from cell.task import (
     load_part,
     throw_model,
 )
-from cell.task import load as load_module
-from cell.task.schema import LayoutFile, PartFile, RestingPose
+from cell.task.files import load as load_module
+from cell.task.files.schema import LayoutFile, PartFile, RestingPose
 
 MM = 1e-3
 BLOCK_MASS = 0.029

@@ -5,15 +5,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cell.learn.sim_thrower import command_from_plan
+from cell.run.sim_thrower import command_from_plan
 from cell.model import frames
 from cell.plan import plan
 from cell.run.scene3d import WorldPose, goal_pose_world, rect_box
 from cell.run.verdict import Tolerance, judge
 from cell.sim.cell_world import CellContents, StaticBody, cell_plant
 from cell.sim.landing import run_production
-from cell.task.load import load_layout, load_part, part_body, plant_spec, throw_model
-from cell.task.planar import Pose2
+from cell.task.files.load import load_layout, load_part, part_body, plant_spec, throw_model
+from cell.task.geometry.planar import Pose2
 from tests.conftest import PAPER_GOAL
 
 

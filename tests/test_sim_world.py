@@ -151,11 +151,11 @@ def test_the_plant_section_is_converted_to_si(cell):
 
 
 def test_the_compilers_braked_arm_is_where_the_plants_arm_stops(paper_trial):
-    """:class:`cell.task.braked_arm.BrakedArm` against PyBullet: after the paper's throw the plant's arm comes to rest
+    """:class:`cell.task.geometry.braked_arm.BrakedArm` against PyBullet: after the paper's throw the plant's arm comes to rest
     inside the angles the compiler's body covers, at about the time it says; a flight falling back onto it is blocked."""
-    from cell.task.braked_arm import SHORT, BrakedArm
-    from cell.task.clearance import Motion, sweep
-    from cell.task.compile import flying_pieces
+    from cell.task.geometry.braked_arm import SHORT, BrakedArm
+    from cell.task.geometry.clearance import Motion, sweep
+    from cell.task.compile.compiler import flying_pieces
 
     result, record = paper_trial
     layout, part = load_layout(), load_part()

@@ -9,11 +9,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from cell.sweep import DEFAULT_RANGES, Range, draw, load_ranges, perturbed, run_sweep
+from cell.sweep import DEFAULT_RANGES, Range, draw, perturbed, run_sweep
+from cell.task.files.schema_ranges import load_ranges
 from cell.sweep.sample import failure_kind, run_sample
 from cell.sweep.stats import associations, success_interval
-from cell.task.errors import CellInputError
-from cell.task.load import load_layout, plant_spec
+from cell.task.files.errors import CellInputError
+from cell.task.files.load import load_layout, plant_spec
 from tests.conftest import run_cli
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -114,8 +115,8 @@ def test_a_campaign_on_a_running_scheduler_is_the_samples_run_here(cluster, tmp_
     assert result.ci95 == success_interval(result.successes, 3)
     from cell.blas import one_blas_thread
     from cell.plan import reset_caches
-    from cell.task.compile import compile_job
-    from cell.task.job import load_job
+    from cell.task.compile.compiler import compile_job
+    from cell.task.compile.job import load_job
 
     job = load_job(PAPER)
     reset_caches()
@@ -152,7 +153,7 @@ def test_cli_refuses_bad_input_in_one_line(tmp_path, capsys):
 
 
 def test_a_sample_that_raises_is_a_failed_sample_not_a_lost_sweep():
-    from cell.task.job import load_job
+    from cell.task.compile.job import load_job
 
     got = run_sample(0, {}, 0, load_job(PAPER), compiled=None)
     assert got["success"] is False and got["reason"].startswith("error: AttributeError") and got["parts"] == []

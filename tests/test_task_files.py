@@ -10,7 +10,7 @@ import jsonschema
 import pytest
 
 from conftest import run_cli as run
-from cell.task.marked_yaml import parse
+from cell.task.files.marked_yaml import parse
 from cell.task.validate import file_kind, json_schema
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -173,8 +173,8 @@ def test_no_damaged_file_makes_a_traceback(capsys, tmp_path, monkeypatch):
 
 def test_a_random_feed_is_drawn_from_its_seed():
     from cell.task import load_part
-    from cell.task.job import expand_feed
-    from cell.task.schema_job import JobFile
+    from cell.task.compile.job import expand_feed
+    from cell.task.files.schema_job import JobFile
 
     block = load_part(ROOT / "parts/block.yaml")
     data = {"name": "j", "layout": "l.yaml", "parts": ["p.yaml"], "sort": [{"part": "block", "pallet": "pallet_A"}],

@@ -10,12 +10,12 @@ import numpy as np
 import pytest
 
 from cell.task import CellInputError, R_AP, load_layout, load_part
-from cell.task.layout_checks import reach_ratio
-from cell.task.planar import Pose2, axes_rotation, convex_hull, plane_angle, rot2
-from cell.task.scene import build_scene, goal_pose, held_in, placed_on
-from cell.task.schema import RestingPose, Shape
-from cell.task.schema_cell import Placement
-from cell.task.shapes import shape_mesh, shape_pieces
+from cell.task.geometry.layout_checks import reach_ratio
+from cell.task.geometry.planar import Pose2, axes_rotation, convex_hull, plane_angle, rot2
+from cell.task.geometry.scene import build_scene, goal_pose, held_in, placed_on
+from cell.task.files.schema import RestingPose, Shape
+from cell.task.files.schema_cell import Placement
+from cell.task.geometry.shapes import shape_mesh, shape_pieces
 
 ROOT = Path(__file__).resolve().parents[1]
 MM = 1e-3

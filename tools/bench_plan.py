@@ -93,14 +93,14 @@ SAME = 1e-4  # objectives within this are the same local optimum
 
 def load_model():
     try:
-        from cell.task.load import DEFAULT_LAYOUT, DEFAULT_PART, load_layout, load_part, throw_model
+        from cell.task.files.load import DEFAULT_LAYOUT, DEFAULT_PART, load_layout, load_part, throw_model
 
-        return throw_model(load_layout(), load_part()), f"cell.task.load ({Path(DEFAULT_LAYOUT).name}, {Path(DEFAULT_PART).name})"
+        return throw_model(load_layout(), load_part()), f"cell.task.files.load ({Path(DEFAULT_LAYOUT).name}, {Path(DEFAULT_PART).name})"
     except Exception as e:  # the loader is being written concurrently
         sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
         from conftest import hand_model
 
-        return hand_model(), f"tests/conftest.py::hand_model (cell.task.load failed: {e})"
+        return hand_model(), f"tests/conftest.py::hand_model (cell.task.files.load failed: {e})"
 
 
 # ----------------------------------------------------------------------------- CasADi twin

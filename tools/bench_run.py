@@ -12,7 +12,7 @@ sort_three  ``cell run tasks/sort_three.yaml`` as a user runs it (images on): wa
             render (the camera images) — and the log's size.
 scaling     generated sorting jobs of 3, 9 and 27 blocks (images off, ``capture: physics``) into a floor of
             pallets (below): the same split per part, how many parts were placed, and where the compile and
-            the simulation spend their time (probes wrapped around ``cell.task.compile``'s steps for the
+            the simulation spend their time (probes wrapped around ``cell.task.compile.compiler``'s steps for the
             duration of a run only; nothing in ``cell`` is changed).
 
 The generated cell
@@ -130,8 +130,8 @@ class CompileProbe:
     def active(self):
         import dataclasses
 
-        import cell.task.compile as comp
-        import cell.task.ydot as ydot
+        import cell.task.compile.compiler as comp
+        import cell.task.compile.ydot as ydot
 
         saved = []
 
@@ -215,7 +215,7 @@ def sim_line(result) -> str:
 
 
 def main() -> int:
-    from cell.task.errors import CellInputError
+    from cell.task.files.errors import CellInputError
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--sizes", type=int, nargs="+", default=[3, 9, 27])

@@ -45,14 +45,14 @@ TOL_TEXT = "2.5 mm, 0.1°, 0.01 m/s"
 
 def _cell():
     from cell.task import load_layout, load_part, throw_model
-    from cell.task.load import part_body, plant_spec
+    from cell.task.files.load import part_body, plant_spec
 
     layout, part = load_layout(), load_part()
     return throw_model(layout, part), plant_spec(layout), part_body(part)
 
 
 def _paper_command(model):
-    from cell.learn.sim_thrower import command_from_plan
+    from cell.run.sim_thrower import command_from_plan
     from cell.plan import plan
 
     result = plan(model, PAPER_GOAL)
@@ -77,7 +77,7 @@ def _trial_loop(repeats: int) -> tuple[float, int, float]:
 
 def _learn(goal, seed=0, trials=8, confirm=3, spec_change=None):
     from cell.learn import LearnOptions, learn
-    from cell.learn.sim_thrower import SimThrower
+    from cell.run.sim_thrower import SimThrower
     from cell.plan import plan
     from cell.sim.plant import Plant
 
@@ -193,7 +193,7 @@ def _bearing(spec):
 
 
 def section_push(args) -> None:
-    from cell.learn.sim_thrower import command_from_plan
+    from cell.run.sim_thrower import command_from_plan
     from cell.plan import plan
     from cell.sim.plant import Plant
 

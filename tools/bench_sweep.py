@@ -35,8 +35,8 @@ def main() -> int:
     from cell.sweep import DEFAULT_RANGES, draw
     from cell.sweep.campaign import _client, _map
     from cell.sweep.sample import run_sample
-    from cell.task.compile import compile_job
-    from cell.task.job import load_job
+    from cell.task.compile.compiler import compile_job
+    from cell.task.compile.job import load_job
 
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--job", default=str(ROOT / "tasks" / "sort_three.yaml"))

@@ -66,7 +66,7 @@ def add_cell_arguments(p: argparse.ArgumentParser) -> None:
 
 def load_cell(args):
     """(layout spec, part spec, ThrowModel) from --cell/--part/--pose; raises CellInputError."""
-    from ..task.load import DEFAULT_LAYOUT, DEFAULT_PART, load_layout, load_part, throw_model
+    from ..task.files.load import DEFAULT_LAYOUT, DEFAULT_PART, load_layout, load_part, throw_model
 
     layout = load_layout(args.cell or DEFAULT_LAYOUT)
     part = load_part(args.part or DEFAULT_PART)
@@ -79,7 +79,7 @@ def read_log(read, path):
     ``read`` may raise :class:`~cell.log.read.LogError` itself for messages that are not what ``cell run`` writes.
     """
     from ..log.read import LogError
-    from ..task.errors import CellInputError
+    from ..task.files.errors import CellInputError
 
     try:
         return read(path)

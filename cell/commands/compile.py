@@ -16,9 +16,9 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..task.compile import compile_job
-    from ..task.job import load_job
-    from ..task.report import format_table, job_to_dict
+    from ..task.compile.compiler import compile_job
+    from ..task.compile.job import load_job
+    from ..task.compile.output import format_table, job_to_dict
 
     compiled = compile_job(load_job(args.job))
     if args.json:

@@ -35,7 +35,7 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from ..plan import ConvexOptions, NLPOptions, SQPOptions, plan_convex, plan_sqp, ydot_windows
-    from ..plan.report import format_summary, format_windows, plan_to_dict, windows_to_dict
+    from ..plan.output import format_summary, format_windows, plan_to_dict, windows_to_dict
 
     if args.method == "convex" and args.objective != "maxmin":
         print("cell plan: error: --objective paper needs --method sqp (the convex planner maximises maxmin)", file=sys.stderr)

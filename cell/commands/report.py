@@ -188,7 +188,7 @@ def _save(fig, path: Path) -> Path:
 
 
 def run(args) -> int:
-    from ..task.errors import CellInputError
+    from ..task.files.errors import CellInputError
 
     out = Path(args.output)
     try:

@@ -39,10 +39,10 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from ..learn import LearnOptions, Tolerance, learn
-    from ..learn.sim_thrower import SimThrower
+    from ..run.sim_thrower import SimThrower
     from ..plan import plan
     from ..sim.plant import Plant
-    from ..task.load import part_body, plant_spec
+    from ..task.files.load import part_body, plant_spec
 
     layout, part, model = load_cell(args)
     spec = plant_spec(layout)

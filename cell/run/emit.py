@@ -32,7 +32,7 @@ import numpy as np
 from cell.log import foxglove as fx
 from cell.model import frames
 from cell.model.flight import flight_states
-from cell.plan.report import plan_to_dict
+from cell.plan.output import plan_to_dict
 from cell.sim.part import marker_positions
 
 from . import scene3d

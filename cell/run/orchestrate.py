@@ -35,14 +35,14 @@ from cell.learn import LearnOptions, learn
 from cell.learn.faults import PlannerFault, with_faults
 from cell.learn.issues import GRASP_LOST, PLANNER_ERROR, PLANNER_TIMEOUT
 from cell.learn.report import error_dict, state_dict
-from cell.learn.sim_thrower import RECORD_MARGIN_S, SimThrower, command_from_plan
+from cell.run.sim_thrower import RECORD_MARGIN_S, SimThrower, command_from_plan
 from cell.plan.convex import TIME_LIMIT_REASON
 from cell.plan.planner import ERROR_REASON
 from cell.plan.planner import plan as plan_goal
 from cell.sim.cell_world import CellContents, cell_plant
 from cell.sim.landing import run_production
-from cell.task.compile import CompiledJob, ThrowGoal
-from cell.task.load import part_body, plant_spec, throw_model
+from cell.task.compile.compiler import CompiledJob, ThrowGoal
+from cell.task.files.load import part_body, plant_spec, throw_model
 
 from . import scene3d
 from .result import PartOutcome

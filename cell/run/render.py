@@ -15,8 +15,8 @@ import numpy as np
 from PIL import Image, ImageDraw
 
 from cell.model import frames
-from cell.task.planar import convex_hull
-from cell.task.shapes import part_pieces
+from cell.task.geometry.planar import convex_hull
+from cell.task.geometry.shapes import part_pieces
 
 WIDTH, HEIGHT = 480, 360
 VIEW = (-0.70, 0.70, -0.45, 0.60)  # x0, x1, y0, y1 of the plane in view [m]

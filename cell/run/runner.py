@@ -20,7 +20,7 @@ from pathlib import Path
 from cell.blas import one_blas_thread
 from cell.log import McapLog
 from cell.plan import reset_caches
-from cell.task.errors import CellInputError
+from cell.task.files.errors import CellInputError
 
 from .emit import RunLogger
 from .orchestrate import IMAGE_GOALS, JobRun, RunOptions
@@ -54,16 +54,16 @@ def run_job(job_path=None, out=None, options: RunOptions = RunOptions(), force: 
             command_line=()) -> RunResult:
     """Run a job file (None: ``tasks/sort_three.yaml``); log to ``out`` (None: ``<job name>.mcap`` here).
 
-    Raises :class:`~cell.task.errors.CellInputError` for bad input (the job, or an existing log without ``force``).
+    Raises :class:`~cell.task.files.errors.CellInputError` for bad input (the job, or an existing log without ``force``).
     """
     with one_blas_thread():  # faster, and the same bits from the library as from the command line
         return _run_job(job_path, out, options, force, progress, command_line)
 
 
 def _run_job(job_path, out, options, force, progress, command_line) -> RunResult:
-    from cell.task.compile import compile_job
-    from cell.task.job import load_job
-    from cell.task.report import goal_to_dict
+    from cell.task.compile.compiler import compile_job
+    from cell.task.compile.job import load_job
+    from cell.task.compile.output import goal_to_dict
 
     progress = progress or (lambda *a, **k: None)
     reset_caches()  # a run never depends on what its process solved before

@@ -17,8 +17,8 @@ import numpy as np
 
 from cell.model import frames
 from cell.sim.cell_world import Box3, PlacedBody, StaticBody
-from cell.task.load import R_AP, part_body
-from cell.task.planar import Pose2
+from cell.task.files.load import R_AP, part_body
+from cell.task.geometry.planar import Pose2
 
 DEPTH = 0.10  # m: pallets, obstacles and the conveyor across the throwing plane (a part is ≤ 30 mm thick)
 
@@ -50,7 +50,7 @@ def polygon_box(corners, depth: float = DEPTH) -> Box3:
 
 
 def static_bodies(scene) -> tuple[StaticBody, ...]:
-    """Pallets (pockets, walls, ledges), obstacles and the conveyor of a :class:`cell.task.scene.Scene`."""
+    """Pallets (pockets, walls, ledges), obstacles and the conveyor of a :class:`cell.task.geometry.scene.Scene`."""
     out = [StaticBody(p.name, "pallet", tuple(rect_box(p.X_WP, r) for r in p.rects)) for p in scene.pallets]
     for name, pieces in scene.obstacles:
         out.append(StaticBody(name, "conveyor" if name == "conveyor" else "obstacle", tuple(polygon_box(pc) for pc in pieces)))
@@ -90,7 +90,7 @@ class WorldPose:
 
 
 def placed_pose(placed) -> WorldPose:
-    """The world pose of a :class:`cell.task.scene.Placed` (its CoM in the plane, world y = 0)."""
+    """The world pose of a :class:`cell.task.geometry.scene.Placed` (its CoM in the plane, world y = 0)."""
     return WorldPose(frames.plane_to_world(placed.com), frames.R_WA0 @ placed.R_WP)
 
 
@@ -100,7 +100,7 @@ def goal_pose_world(x: float, y: float, phi: float, pose) -> WorldPose:
 
 
 def placed_body(name: str, part, where: WorldPose, dynamic: bool = False) -> PlacedBody:
-    """A part (:class:`cell.task.load.PartSpec`) in the plant at ``where``."""
+    """A part (:class:`cell.task.files.load.PartSpec`) in the plant at ``where``."""
     return PlacedBody(name, part_body(part), tuple(where.p), tuple(where.quat), dynamic)
 
 

@@ -16,8 +16,8 @@ class Plant:
 
     Parameters
     ----------
-    spec : the plant (arm, mismatch, camera), e.g. from :func:`cell.task.load.plant_spec`.
-    part : the part, e.g. from :func:`cell.task.load.part_body`.
+    spec : the plant (arm, mismatch, camera), e.g. from :func:`cell.task.files.load.plant_spec`.
+    part : the part, e.g. from :func:`cell.task.files.load.part_body`.
 
     Each Plant owns its own PyBullet client; close it (or use ``with``) when done.
     Trials are deterministic: the same command gives the same record.

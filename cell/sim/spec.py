@@ -2,7 +2,7 @@
 
 These values are the plant's truth. The nominal model (:mod:`cell.model`) and
 the planners never read them: the gap between the two is what the learner
-closes. :func:`cell.task.load.plant_spec` and :func:`cell.task.load.part_body`
+closes. :func:`cell.task.files.load.plant_spec` and :func:`cell.task.files.load.part_body`
 build them from the layout's ``plant:`` section and the part file (where every
 field is documented with its default and the reason for it); tests build
 variants with :func:`dataclasses.replace`.

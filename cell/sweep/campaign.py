@@ -22,7 +22,7 @@ from pathlib import Path
 
 from cell.blas import one_blas_thread
 from cell.plan import reset_caches
-from cell.task.errors import CellInputError
+from cell.task.files.errors import CellInputError
 
 from .ranges import Range
 from .sample import failure_kind, run_sample, sample_seed
@@ -73,8 +73,8 @@ def _client(scheduler: str | None, workers: int):
 def run_sweep(job_path, samples: int, ranges: tuple[Range, ...], *, results_path=None, scheduler: str | None = None,
               workers: int | None = None, seed: int = 0, force: bool = False, progress=None) -> SweepResult:
     """Run ``samples`` seeded samples of the job; see the module docstring. Raises CellInputError for bad input."""
-    from cell.task.compile import compile_job
-    from cell.task.job import load_job
+    from cell.task.compile.compiler import compile_job
+    from cell.task.compile.job import load_job
 
     from .ranges import draw
 

@@ -8,8 +8,8 @@ converts specs to the nominal model (``arm_model``, ``throw_model``);
 turns it into ordered throw goals (ẏ windows, plans, certified clearances).
 """
 
-from .errors import CellInputError
-from .load import (
+from .files.errors import CellInputError
+from .files.load import (
     DEFAULT_LAYOUT,
     DEFAULT_PART,
     LayoutSpec,
@@ -22,18 +22,18 @@ from .load import (
     load_part,
     throw_model,
 )
-from .schema import SCHEMAS, LayoutFile, PartFile
-from .schema_job import JobFile
+from .files.schema import SCHEMAS, LayoutFile, PartFile
+from .files.schema_job import JobFile
 
 
 def __getattr__(name: str):
     # the compiler pulls in the planners: loaded on first use, so that reading files stays light
     if name in ("compile_job", "CompiledJob", "ThrowGoal", "CompileOptions"):
-        from . import compile as _compile
+        from .compile import compiler as _compile
 
         return getattr(_compile, name)
     if name in ("load_job", "JobSpec"):
-        from . import job as _job
+        from .compile import job as _job
 
         return getattr(_job, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

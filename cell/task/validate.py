@@ -13,8 +13,8 @@ from pathlib import Path
 
 from pydantic.json_schema import models_json_schema
 
-from .errors import CellInputError
-from .schema import SCHEMAS
+from .files.errors import CellInputError
+from .files.schema import SCHEMAS
 
 KINDS = (*SCHEMAS, "ranges")  # part, layout, job; and the ranges file of `cell sweep`
 _FOLDERS = {"parts": "part", "layouts": "layout", "tasks": "job", "sweeps": "ranges"}
@@ -22,7 +22,7 @@ _FOLDERS = {"parts": "part", "layouts": "layout", "tasks": "job", "sweeps": "ran
 
 def _schemas() -> dict:
     """Every kind's file model (the ranges file's lives with the sweep, which builds on this layer)."""
-    from cell.sweep.ranges_file import RangesFile
+    from cell.task.files.schema_ranges import RangesFile
 
     return {**SCHEMAS, "ranges": RangesFile}
 
@@ -32,7 +32,7 @@ def file_kind(path: str) -> str | None:
 
     Raises CellInputError when the folder does not tell and the file cannot be read or parsed.
     """
-    from .load import IDENTIFYING_KEYS, read_document
+    from .files.load import IDENTIFYING_KEYS, read_document
 
     folder = Path(os.path.abspath(path)).parent.name  # abspath: no symlinks followed (a loop must not raise here)
     if folder in _FOLDERS:
@@ -47,10 +47,10 @@ def file_kind(path: str) -> str | None:
 
 def check(path: str, kind: str | None = None) -> tuple[str | None, list[str]]:
     """Validate one file: (its kind, every problem as a one-line message); no problems → an empty list."""
-    from cell.sweep.ranges_file import load_ranges
+    from cell.task.files.schema_ranges import load_ranges
 
-    from .job import load_job
-    from .load import load_layout, load_part
+    from .compile.job import load_job
+    from .files.load import load_layout, load_part
 
     if kind is None:
         try:  # a file that cannot be read or parsed says so, whatever its kind

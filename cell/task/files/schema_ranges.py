@@ -17,10 +17,10 @@ from typing import Optional
 
 from pydantic import Field, create_model, model_validator
 
-from cell.task.load import load_file
-from cell.task.schema import FieldError, Number, _File, _in_range, _raise_all
+from cell.task.files.load import load_file
+from cell.task.files.schema import FieldError, Number, _File, _in_range, _raise_all
 
-from .ranges import DEFAULT_RANGES, PARAMETERS, Range
+from cell.sweep.ranges import DEFAULT_RANGES, PARAMETERS, Range
 
 PROBABILITIES = ("camera_drop_probability", "camera_outlier_probability")
 NON_NEGATIVE = ("stopper_friction", "camera_noise_mm", *PROBABILITIES)

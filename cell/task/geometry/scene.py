@@ -1,7 +1,7 @@
 """The cell as geometry in the throwing plane: pallets and their nests, fixtures, obstacles, the conveyor.
 
 Built once from a loaded layout (:func:`build_scene`), in metres and radians.
-Frames (monogram notation, :mod:`cell.task.planar`): ``X_WP`` a pallet in the
+Frames (monogram notation, :mod:`cell.task.geometry.planar`): ``X_WP`` a pallet in the
 world plane W (origin at the centre of its mouth line, y out of the mouths),
 ``X_PN`` a nest in its pallet (at the nest's mouth centre), ``X_WN = X_WP @
 X_PN``. A part placed in the cell (a fixture, or a part at its goal) has a
@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .clearance import Body
-from .load import LayoutSpec, PartSpec, load_part
+from ..files.load import LayoutSpec, PartSpec, load_part
 from .planar import Pose2, axes_rotation, bounds, project, rectangle, rot_z
 from .shapes import part_pieces
 
@@ -180,7 +180,7 @@ def held_extent(part: PartSpec, nest: Nest) -> tuple[float, float]:
 
 
 def placed_on(part: PartSpec, X_WT: Pose2, placement, name: str) -> Placed:
-    """The part placed in the planar frame X_WT by a :class:`~cell.task.schema_cell.Placement`."""
+    """The part placed in the planar frame X_WT by a :class:`~cell.task.files.schema_cell.Placement`."""
     X_TF = Pose2(placement.x_mm * _MM, placement.y_mm * _MM, float(np.radians(placement.angle_deg)))
     return Placed(name, part, X_WT @ X_TF, axes_rotation(placement.down, placement.along))
 
@@ -189,7 +189,7 @@ def placed_on(part: PartSpec, X_WT: Pose2, placement, name: str) -> Placed:
 
 
 def pallet_body(spec) -> PalletBody:
-    """A :class:`~cell.task.schema_cell.Pallet` as geometry (m, rad)."""
+    """A :class:`~cell.task.files.schema_cell.Pallet` as geometry (m, rad)."""
     n = spec.nests
     w, depth = n.pocket.width_mm * _MM, n.pocket.depth_mm * _MM
     pitch = (n.pitch_mm or 0.0) * _MM
@@ -219,7 +219,7 @@ def pallet_body(spec) -> PalletBody:
 
 
 def obstacle_pieces(spec) -> tuple[np.ndarray, ...]:
-    """An :class:`~cell.task.schema_cell.Obstacle` as one rectangle in the plane."""
+    """An :class:`~cell.task.files.schema_cell.Obstacle` as one rectangle in the plane."""
     a, b = spec.size_mm[0] * _MM / 2, spec.size_mm[1] * _MM / 2
     X = Pose2(spec.pose.x_mm * _MM, spec.pose.y_mm * _MM, float(np.radians(spec.pose.angle_deg)))
     return (X.apply(rectangle(-a, a, -b, b)),)
@@ -233,7 +233,7 @@ def conveyor_pieces(spec) -> tuple[np.ndarray, ...]:
 
 def build_scene(layout: LayoutSpec, fixture_parts: dict[str, PartSpec] | None = None) -> Scene:
     """The layout's cell in the plane. ``fixture_parts``: fixture name → its loaded part (default: load them)."""
-    from .paths import resolve_reference
+    from ..files.paths import resolve_reference
 
     data = layout.data
     fixtures = []

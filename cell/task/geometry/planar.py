@@ -67,7 +67,7 @@ def rot_z(angle: float) -> np.ndarray:
 def axes_rotation(down: str, along: str, angle: float = 0.0) -> np.ndarray:
     """(3, 3) R_FP of a part whose axis ``along`` points along +x of F and ``down`` along −y, then turned by ``angle``.
 
-    The same construction as a resting pose on the arm (:func:`cell.task.load.R_AP`,
+    The same construction as a resting pose on the arm (:func:`cell.task.files.load.R_AP`,
     ``outward`` ↦ u = x, ``down`` ↦ −v = −y), so R_AP = axes_rotation(down, outward).
     """
     a = np.array(_AXIS[along])

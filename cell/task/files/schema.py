@@ -2,7 +2,7 @@
 
 These models describe the FILES, not the physics: keys carry their units as
 the user writes them (``length_mm``, ``theta_max_deg``), and the conversion
-to SI happens once, in :mod:`cell.task.load`. They are the one source of
+to SI happens once, in :mod:`cell.task.files.load`. They are the one source of
 truth for validation and for the JSON Schema that ``cell schema`` exports
 (see :data:`SCHEMAS`), so every field has a description.
 
@@ -322,7 +322,7 @@ class Arm(_File):
 
 # --------------------------------------------------------------------------- the plant (simulation only)
 # How the simulated world differs from the nominal model. Only cell.sim reads
-# these (through cell.task.load.plant_spec); the planners never do. Every
+# these (through cell.task.files.load.plant_spec); the planners never do. Every
 # default is a deliberate, non-zero mismatch.
 
 

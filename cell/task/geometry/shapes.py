@@ -7,7 +7,7 @@ its convex hull (which contains the part, so its clearances are never larger
 than the true ones). Everything here is in the part frame P, in metres.
 
 The H and T outlines lie in the part's x–z plane and are extruded along y,
-centred on the bounding box (see :mod:`cell.task.schema_shapes`).
+centred on the bounding box (see :mod:`cell.task.files.schema_shapes`).
 """
 
 from __future__ import annotations
@@ -15,8 +15,8 @@ from __future__ import annotations
 import numpy as np
 import trimesh
 
-from .schema import Shape
-from .schema_shapes import HShape, TShape
+from ..files.schema import Shape
+from ..files.schema_shapes import HShape, TShape
 
 _MM = 1e-3  # m per mm
 
@@ -125,7 +125,7 @@ def shape_pieces(shape: Shape) -> tuple[np.ndarray, ...]:
 
 
 def part_pieces(part) -> tuple[np.ndarray, ...]:
-    """Convex pieces (n, 3) [m] of a loaded part (:class:`cell.task.load.PartSpec`), in its part frame P.
+    """Convex pieces (n, 3) [m] of a loaded part (:class:`cell.task.files.load.PartSpec`), in its part frame P.
 
     Generated shapes give their exact pieces; a mesh file gives its convex hull.
     """

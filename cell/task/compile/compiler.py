@@ -2,16 +2,16 @@
 
 For each throw: where the part must end up (its nest, or its mated pose on a
 fixture or an earlier part) gives, with the resting pose it arrives in on the
-arm, the goal (x, y, φ) of its CoM (:func:`cell.task.scene.goal_pose`); the
+arm, the goal (x, y, φ) of its CoM (:func:`cell.task.geometry.scene.goal_pose`); the
 ẏ windows are the intersection of the planner's (what the arm can do) and the
 clear ones (what misses every body), and the job's rule picks ẏ in them
-(:mod:`cell.task.ydot`); the planner plans that goal and the flight of its
+(:mod:`cell.task.compile.ydot`); the planner plans that goal and the flight of its
 release is swept once more, certified. Throws happen in arrival order; every
 part placed becomes an obstacle for the throws after it.
 
 Sorting: every arriving part is scored against every nest its rules allow
 (in the static cell), the parts are assigned to nests optimally
-(:func:`cell.task.assign.assign`), then thrown in order with the parts
+(:func:`cell.task.compile.assign.assign`), then thrown in order with the parts
 already placed as obstacles; a throw an earlier part blocks has its pair
 struck out and the assignment is solved again.
 Assembling: the steps in order, each onto its fixture or earlier step.
@@ -33,14 +33,14 @@ from cell.plan.convex import ConvexOptions
 from cell.plan.windows import margin_at
 
 from .assign import assign
-from .braked_arm import BrakedArm
-from .clearance import ClearanceReport, Motion, sweep
+from ..geometry.braked_arm import BrakedArm
+from ..geometry.clearance import ClearanceReport, Motion, sweep
 from .fork_map import fork_map
 from .job import Arrival, JobSpec
-from .load import R_AP, PartSpec, throw_model
-from .planar import project
-from .scene import Nest, Placed, goal_pose, held_in, placed_on
-from .shapes import part_pieces
+from ..files.load import R_AP, PartSpec, throw_model
+from ..geometry.planar import project
+from ..geometry.scene import Nest, Placed, goal_pose, held_in, placed_on
+from ..geometry.shapes import part_pieces
 from .ydot import GoalWindows, Prober, Window, choose, goal_windows
 
 

@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from .compile import CompiledJob, ThrowGoal
+from .compiler import CompiledJob, ThrowGoal
 
 
 def _num(x) -> float | None:

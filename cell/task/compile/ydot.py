@@ -4,7 +4,7 @@ For a goal (x, y, φ) the planner's ẏ-window query
 (:func:`cell.plan.ydot_windows`) says where a feasible arm motion exists.
 Inside those windows the flight of the release the planner would use (the
 one with the best margin, when several reach the goal) is swept against the
-cell (:func:`cell.task.clearance.sweep`) on a grid of ẏ; the clearance
+cell (:func:`cell.task.geometry.clearance.sweep`) on a grid of ẏ; the clearance
 windows' ends are bisected and each end names the body that blocks beyond
 it. The goal's windows are the intersection, each side bounded either by
 the arm (``"arm"``) or by a body.
@@ -32,8 +32,8 @@ from cell.model import ThrowModel
 from cell.plan import YdotWindows, ydot_windows
 from cell.plan.convex import ConvexOptions, best_motion
 
-from .braked_arm import BrakedArm
-from .clearance import ClearanceReport, Motion, sweep
+from ..geometry.braked_arm import BrakedArm
+from ..geometry.clearance import ClearanceReport, Motion, sweep
 
 ARM = "arm"
 

@@ -5,7 +5,7 @@ its centre of mass); every body of the cell (pallet, fixture, placed part,
 obstacle) is a union of convex polygons in the plane with the clearance it
 requires: the job's safety margin for obstacles, none (only no contact) for
 the target nest's own pocket or the part a throw mates with (see
-:mod:`cell.task.scene`).
+:mod:`cell.task.geometry.scene`).
 
 Conservative, never sampled blind. Over a time interval of half-width h
 around t_c, no point of the part moves farther from where it is at t_c than

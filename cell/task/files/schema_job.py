@@ -1,14 +1,14 @@
 """File model of a job (``tasks/*.yaml``): which cell, which parts arrive, and what to do with each.
 
 A job names its layout and part files by paths relative to itself (inside
-the project: :mod:`cell.task.paths`); parts are then called by the names in
+the project: :mod:`cell.task.files.paths`); parts are then called by the names in
 their files. Either ``sort`` rules send the fed parts to pallets (the
 compiler picks the nest of each part), or ``assemble`` steps mate each part
 with a fixture or with the part of an earlier step. Every goal has a rule for
 its ẏ: ``ydot: apex | clear | vertical`` or an explicit ``ydot_mps``.
 
 References between items (part and pose names, pallets, fixtures, steps)
-need the other files and are checked by :func:`cell.task.job.load_job`.
+need the other files and are checked by :func:`cell.task.compile.job.load_job`.
 """
 
 from __future__ import annotations

@@ -1,11 +1,11 @@
 """Rules of a layout that need geometry: unique names, nothing in the arm's way, every nest within reach.
 
-:func:`check_layout` runs after the schema (from :func:`cell.task.load.load_layout`)
+:func:`check_layout` runs after the schema (from :func:`cell.task.files.load.load_layout`)
 and reports every problem at once, each at the key it is about.
 
 - **The arm's swept region.** The arm (its main plate, with the thin plate
   and stoppers on top) turning through its whole joint range is swept with
-  the same certified clearance check as a flight (:mod:`cell.task.clearance`):
+  the same certified clearance check as a flight (:mod:`cell.task.geometry.clearance`):
   no pallet, fixture, obstacle or the conveyor may touch it.
 - **Reach.** A nest is out of reach when no throw passes through its mouth's
   centre at all: for every release angle and radius in the arm's range (on a
@@ -20,9 +20,9 @@ from __future__ import annotations
 import numpy as np
 
 from .clearance import Body, Motion, static_distance, sweep
-from .errors import CellInputError, message, referred
-from .load import LayoutSpec, arm_model, load_part
-from .paths import resolve_reference
+from ..files.errors import CellInputError, message, referred
+from ..files.load import LayoutSpec, arm_model, load_part
+from ..files.paths import resolve_reference
 from .planar import Pose2, rectangle
 from .scene import conveyor_pieces, obstacle_pieces, pallet_body, placed_on
 

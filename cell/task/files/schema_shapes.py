@@ -1,4 +1,4 @@
-"""File models of the generated H and T shapes (see :class:`cell.task.schema.Shape`).
+"""File models of the generated H and T shapes (see :class:`cell.task.files.schema.Shape`).
 
 Both are plates of letters: the outline lies in the part's x–z plane (x across
 the letter, z up the letter) and is extruded along y by ``thickness_mm``,

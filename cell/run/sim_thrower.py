@@ -18,8 +18,8 @@ from cell.plan import PlanResult
 from cell.sim.plant import Plant
 from cell.sim.throw import ThrowCommand
 
-from .issues import CAMERA_OUTLIERS, FLIGHT_DISTURBED, FRAMES_DROPPED, GRASP_LOST, Issue
-from .virtual_goal import Observation
+from cell.learn.issues import CAMERA_OUTLIERS, FLIGHT_DISTURBED, FRAMES_DROPPED, GRASP_LOST, Issue
+from cell.learn.virtual_goal import Observation
 
 RECORD_MARGIN_S = 0.005  # simulate a little past the last instant anyone looks at
 # Frames lost beyond this share of the window are reported (the default camera loses 5 %).

@@ -7,7 +7,7 @@ frame F is said with part axes, as for a resting pose on the arm: ``down`` is
 the part axis along F's −y, ``along`` the one along F's +x.
 
 Cross-item rules (unique names, nothing in the arm's way, every nest within
-reach) need geometry and are checked by :func:`cell.task.scene.check_layout`.
+reach) need geometry and are checked by :func:`cell.task.geometry.scene.check_layout`.
 """
 
 from __future__ import annotations

@@ -3,7 +3,7 @@
 The flow is read → parse (with marks) → validate (pydantic, :mod:`.schema`)
 → resolve (mesh, resting geometry) → convert (:func:`arm_model`,
 :func:`throw_model`). Every problem of a file is collected and raised at
-once as a :class:`~cell.task.errors.CellInputError`, one line each,
+once as a :class:`~cell.task.files.errors.CellInputError`, one line each,
 ``file:line:col: field.path: what is wrong``.
 
 Units: the files carry their units in their keys (mm, deg, deg/s); the specs
@@ -40,7 +40,7 @@ PathLike = str | os.PathLike
 
 # The repository root is the parent of the `cell` package; its data folders
 # (parts/, layouts/) sit there in the editable install we use.
-REPO_ROOT = Path(__file__).resolve().parents[2]
+REPO_ROOT = Path(__file__).resolve().parents[3]
 DEFAULT_LAYOUT = REPO_ROOT / "layouts" / "paper_cell.yaml"
 DEFAULT_PART = REPO_ROOT / "parts" / "block.yaml"
 
@@ -211,7 +211,7 @@ def load_file(path: PathLike, model: type[M]) -> Loaded[M]:
     Parameters
     ----------
     path : the file; messages name it as given.
-    model : a :mod:`cell.task.schema` file model (PartFile, LayoutFile, ...).
+    model : a :mod:`cell.task.files.schema` file model (PartFile, LayoutFile, ...).
 
     Raises
     ------
@@ -340,7 +340,7 @@ def _faces_declared(raw: bytes, kind: str) -> int:
 
 
 def _mesh_from_shape(part: PartFile) -> trimesh.Trimesh:
-    from .shapes import shape_mesh
+    from ..geometry.shapes import shape_mesh
 
     assert part.shape is not None  # schema: exactly one of mesh / shape
     return shape_mesh(part.shape)
@@ -399,7 +399,7 @@ def load_layout(path: PathLike | None = None) -> LayoutSpec:
     spec = LayoutSpec(loaded.data, Path(path), loaded.marks)
     _within_counts(spec)  # before the geometry checks, which look at every nest and every pair of bodies
     arm_model(spec)  # the model's own invariants, reported now rather than at planning time
-    from .layout_checks import check_layout
+    from ..geometry.layout_checks import check_layout
 
     check_layout(spec)  # names, the arm's swept region, reach (needs geometry)
     return spec

@@ -19,12 +19,12 @@ from types import MappingProxyType
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-from .errors import CellInputError, capped, did_you_mean, message, referred
-from .load import LayoutSpec, PartSpec, PathLike, R_AP, load_file, load_layout, load_part
-from .marked_yaml import Marks
-from .paths import resolve_reference
-from .scene import Placed, Scene, build_scene, goal_pose, held_extent, placed_on
-from .schema_job import JobFile
+from ..files.errors import CellInputError, capped, did_you_mean, message, referred
+from ..files.load import LayoutSpec, PartSpec, PathLike, R_AP, load_file, load_layout, load_part
+from ..files.marked_yaml import Marks
+from ..files.paths import resolve_reference
+from ..geometry.scene import Placed, Scene, build_scene, goal_pose, held_extent, placed_on
+from ..files.schema_job import JobFile
 
 _MM = 1e-3
 
