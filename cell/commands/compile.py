@@ -17,9 +17,9 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     from ..run.progress import Progress
-    from ..task.compile import compile_job
-    from ..task.job import load_job
-    from ..task.report import format_table, job_to_dict
+    from ..task.compile.compiler import compile_job
+    from ..task.compile.job import load_job
+    from ..task.compile.output import format_table, job_to_dict
 
     job = load_job(args.job)
     with Progress(enabled=sys.stderr.isatty() and not args.json) as progress:  # nothing when not a terminal
