@@ -49,7 +49,7 @@ def run_cli(capsys, *argv):
 def paper_cell():
     """The default layout's nominal model, plant and block: (model, plant spec, part body)."""
     from cell.task import load_layout, load_part, throw_model
-    from cell.task.files.load import part_body, plant_spec
+    from cell.sim.settings import part_body, plant_spec
 
     layout, part = load_layout(), load_part()
     return throw_model(layout, part), plant_spec(layout), part_body(part)

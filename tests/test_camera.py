@@ -74,7 +74,7 @@ def test_the_camera_samples_the_plant_at_its_rate_in_its_window():
     from cell.plan import plan
     from cell.sim.plant import Plant
     from cell.task import load_layout, load_part, throw_model
-    from cell.task.files.load import part_body, plant_spec
+    from cell.sim.settings import part_body, plant_spec
 
     from conftest import PAPER_GOAL
 

@@ -319,7 +319,7 @@ def paper_job():
     from cell.task.compile.compiler import compile_job
     from cell.task.compile.job import load_job
 
-    from cell.task.files.load import plant_spec
+    from cell.sim.settings import plant_spec
 
     job = load_job(PAPER_JOB)
     return job, compile_job(job), plant_spec(job.layout)

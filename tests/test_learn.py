@@ -102,7 +102,7 @@ def test_orientation_errors_are_wrapped():
 @pytest.fixture(scope="module")
 def paper_cell():
     from cell.task import load_layout, load_part, throw_model
-    from cell.task.files.load import part_body, plant_spec
+    from cell.sim.settings import part_body, plant_spec
 
     layout, part = load_layout(), load_part()
     return throw_model(layout, part), plant_spec(layout), part_body(part)

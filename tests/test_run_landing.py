@@ -12,7 +12,8 @@ from cell.run.scene3d import WorldPose, goal_pose_world, rect_box
 from cell.run.verdict import Tolerance, judge
 from cell.sim.cell_world import CellContents, StaticBody, cell_plant
 from cell.sim.landing import run_production
-from cell.task.files.load import load_layout, load_part, part_body, plant_spec, throw_model
+from cell.task import load_layout, load_part, throw_model
+from cell.sim.settings import part_body, plant_spec
 from cell.task.geometry.planar import Pose2
 from tests.conftest import PAPER_GOAL
 

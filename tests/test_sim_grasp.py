@@ -16,7 +16,7 @@ from cell.model import bspline
 from cell.sim.plant import Plant
 from cell.sim.throw import ThrowCommand
 from cell.task import load_layout, load_part, throw_model
-from cell.task.files.load import part_body, plant_spec
+from cell.sim.settings import part_body, plant_spec
 
 RADIUS = 0.25  # m
 

@@ -19,7 +19,7 @@ from cell.run.sim_thrower import command_from_plan
 from cell.plan import plan
 from cell.sim.plant import Plant
 from cell.task import load_layout, load_part, throw_model
-from cell.task.files.load import part_body, plant_spec
+from cell.sim.settings import part_body, plant_spec
 
 from conftest import PAPER_GOAL
 

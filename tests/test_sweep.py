@@ -10,11 +10,12 @@ import numpy as np
 import pytest
 
 from cell.sweep import DEFAULT_RANGES, Range, draw, perturbed, run_sweep
-from cell.task.files.schema_ranges import load_ranges
+from cell.task import load_ranges
 from cell.sweep.sample import failure_kind, run_sample
 from cell.sweep.stats import associations, success_interval
 from cell.task.files.errors import CellInputError
-from cell.task.files.load import load_layout, plant_spec
+from cell.task import load_layout
+from cell.sim.settings import plant_spec
 from tests.conftest import run_cli
 
 ROOT = Path(__file__).resolve().parents[1]

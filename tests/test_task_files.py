@@ -11,7 +11,8 @@ import pytest
 
 from conftest import run_cli as run
 from cell.task.files.marked_yaml import parse
-from cell.task.validate import file_kind, json_schema
+from cell.task.files.schema import json_schema
+from cell.task.validate import file_kind
 
 ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted(str(p.relative_to(ROOT)) for folder in ("parts", "layouts", "tasks") for p in (ROOT / folder).glob("*.yaml"))

@@ -11,15 +11,16 @@ import pytest
 
 from cell.task import CellInputError, R_AP, load_layout, load_part
 from cell.task.geometry.layout_checks import reach_ratio
-from cell.task.geometry.planar import Pose2, axes_rotation, convex_hull, plane_angle, rot2
-from cell.task.geometry.scene import build_scene, goal_pose, held_in, placed_on
+from cell.task.files.axes import AXES, axes_rotation
+from cell.task.files.mesh import shape_mesh
 from cell.task.files.schema import RestingPose, Shape
 from cell.task.files.schema_cell import Placement
-from cell.task.geometry.shapes import shape_mesh, shape_pieces
+from cell.task.geometry.planar import Pose2, convex_hull, plane_angle, rot2, rot_z
+from cell.task.geometry.scene import build_scene, goal_pose, held_in, placed_on
+from cell.task.geometry.shapes import shape_pieces
 
 ROOT = Path(__file__).resolve().parents[1]
 MM = 1e-3
-AXES = ("+x", "-x", "+y", "-y", "+z", "-z")
 
 
 def rect_inertia(w, h, cx, cz):
@@ -64,14 +65,15 @@ def test_shape_rules(shape, message):
         Shape.model_validate(shape)
 
 
-def test_axes_rotation_is_the_resting_pose_rotation():
+def test_axes_rotation_sends_the_named_axes_where_they_are_named_to():
     for down, along in itertools.product(AXES, AXES):
         if down[1] == along[1]:
             continue
-        R = axes_rotation(down, along)
-        assert np.allclose(R, R_AP(RestingPose(name="p", down=down, outward=along)))
+        R = axes_rotation(down, along)  # R @ (a part axis in P) = that axis in F
+        assert np.array_equal(R @ np.array(AXES[along]), [1.0, 0.0, 0.0])
+        assert np.array_equal(R @ np.array(AXES[down]), [0.0, -1.0, 0.0])
         assert np.allclose(R @ R.T, np.eye(3)) and np.isclose(np.linalg.det(R), 1)
-        assert np.isclose(plane_angle(axes_rotation(down, along, 0.7) @ R.T), 0.7)
+        assert np.isclose(plane_angle(rot_z(0.7) @ R @ R.T), 0.7)
 
 
 def test_pose2_composition_and_inverse():

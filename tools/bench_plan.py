@@ -93,7 +93,7 @@ SAME = 1e-4  # objectives within this are the same local optimum
 
 def load_model():
     try:
-        from cell.task.files.load import DEFAULT_LAYOUT, DEFAULT_PART, load_layout, load_part, throw_model
+        from cell.task import DEFAULT_LAYOUT, DEFAULT_PART, load_layout, load_part, throw_model
 
         return throw_model(load_layout(), load_part()), f"cell.task.files.load ({Path(DEFAULT_LAYOUT).name}, {Path(DEFAULT_PART).name})"
     except Exception as e:  # the loader is being written concurrently

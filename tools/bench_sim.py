@@ -45,7 +45,7 @@ TOL_TEXT = "2.5 mm, 0.1°, 0.01 m/s"
 
 def _cell():
     from cell.task import load_layout, load_part, throw_model
-    from cell.task.files.load import part_body, plant_spec
+    from cell.sim.settings import part_body, plant_spec
 
     layout, part = load_layout(), load_part()
     return throw_model(layout, part), plant_spec(layout), part_body(part)

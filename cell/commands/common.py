@@ -66,7 +66,7 @@ def add_cell_arguments(p: argparse.ArgumentParser) -> None:
 
 def load_cell(args):
     """(layout spec, part spec, ThrowModel) from --cell/--part/--pose; raises CellInputError."""
-    from ..task.files.load import DEFAULT_LAYOUT, DEFAULT_PART, load_layout, load_part, throw_model
+    from ..task import DEFAULT_LAYOUT, DEFAULT_PART, load_layout, load_part, throw_model
 
     layout = load_layout(args.cell or DEFAULT_LAYOUT)
     part = load_part(args.part or DEFAULT_PART)

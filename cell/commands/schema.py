@@ -15,7 +15,7 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..task.validate import json_schema
+    from ..task.files.schema import json_schema
 
     print(json.dumps(json_schema(args.kind), indent=2, ensure_ascii=False))
     return EXIT_OK

@@ -83,7 +83,7 @@ def run(args) -> int:
     from ..log import interrupts_between_records
     from ..run.runner import DEFAULT_JOB
     from ..sweep import run_sweep
-    from ..task.files.schema_ranges import load_ranges
+    from ..task import load_ranges
 
     ranges = load_ranges(args.ranges)
     with interrupts_between_records(), _Progress(sys.stderr.isatty() and not args.json) as progress:

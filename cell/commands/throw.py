@@ -42,7 +42,7 @@ def run(args) -> int:
     from ..run.sim_thrower import SimThrower
     from ..plan import plan
     from ..sim.plant import Plant
-    from ..task.files.load import part_body, plant_spec
+    from ..sim.settings import part_body, plant_spec
 
     layout, part, model = load_cell(args)
     spec = plant_spec(layout)

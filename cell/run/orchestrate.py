@@ -42,7 +42,8 @@ from cell.plan.planner import plan as plan_goal
 from cell.sim.cell_world import CellContents, cell_plant
 from cell.sim.landing import run_production
 from cell.task.compile.compiler import CompiledJob, ThrowGoal
-from cell.task.files.load import part_body, plant_spec, throw_model
+from cell.sim.settings import part_body, plant_spec
+from cell.task import throw_model
 
 from . import scene3d
 from .result import PartOutcome

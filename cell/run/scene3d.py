@@ -17,7 +17,8 @@ import numpy as np
 
 from cell.model import frames
 from cell.sim.cell_world import Box3, PlacedBody, StaticBody
-from cell.task.files.load import R_AP, part_body
+from cell.task import R_AP
+from cell.sim.settings import part_body
 from cell.task.geometry.planar import Pose2
 
 DEPTH = 0.10  # m: pallets, obstacles and the conveyor across the throwing plane (a part is ≤ 30 mm thick)

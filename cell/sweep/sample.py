@@ -43,7 +43,7 @@ def _run_sample(index: int, params: dict, seed: int, job, compiled, max_trials: 
     from cell.run import RunOptions
     from cell.run.orchestrate import JobRun
     from cell.plan import reset_caches
-    from cell.task.files.load import plant_spec
+    from cell.sim.settings import plant_spec
 
     wall = time.perf_counter()
     run_seed = sample_seed(seed, index)

@@ -37,7 +37,9 @@ from ..geometry.braked_arm import BrakedArm
 from ..geometry.clearance import ClearanceReport, Motion, sweep
 from .fork_map import fork_map
 from .job import Arrival, JobSpec
-from ..files.load import R_AP, PartSpec, throw_model
+from ..files.axes import R_AP
+from ..files.load import PartSpec
+from ..files.nominal import throw_model
 from ..geometry.planar import project
 from ..geometry.scene import Nest, Placed, goal_pose, held_in, placed_on
 from ..geometry.shapes import part_pieces
@@ -227,16 +229,6 @@ def compile_job(job: JobSpec, options: CompileOptions = CompileOptions()) -> Com
 # --------------------------------------------------------------------------- sorting
 
 
-def _rules_for(job: JobSpec, arrival: Arrival, nest: Nest):
-    """The first sort rule that sends this arrival to this nest's pallet, or None."""
-    for rule in job.data.sort:
-        if rule.part == arrival.part and rule.pose in (None, arrival.pose) and rule.pallet == nest.pallet:
-            goal = goal_pose(held_in(job.parts[arrival.part], nest, nest.name), R_AP(job.parts[arrival.part].pose(arrival.pose)))
-            if goal is not None:
-                return rule
-    return None
-
-
 def _score(ctx: _Context, arrival: Arrival, nest: Nest, rule, cache: dict) -> float:
     """The planner's margin for the throw the rule picks into ``nest``, in the static cell (−inf if none)."""
     key = (arrival.part, arrival.pose, nest.name)
@@ -261,7 +253,7 @@ def _score_all(ctx: _Context) -> dict:
     todo: dict[tuple, tuple] = {}
     for arrival in job.feed:
         for nest in job.scene.nests:
-            rule = _rules_for(job, arrival, nest)
+            rule = job.rule_for(arrival, nest)
             if rule is not None:
                 todo.setdefault((arrival.part, arrival.pose, nest.name), (arrival, nest, rule))
 
@@ -288,7 +280,7 @@ def _sort(ctx: _Context) -> list[ThrowGoal]:
     cache = _score_all(ctx)
     for a, arrival in enumerate(feed):
         for j, nest in enumerate(nests):
-            rule = _rules_for(job, arrival, nest)
+            rule = job.rule_for(arrival, nest)
             if rule is not None:
                 scores[a, j] = _score(ctx, arrival, nest, rule, cache)
     struck = np.zeros_like(scores, bool)
@@ -303,7 +295,7 @@ def _sort(ctx: _Context) -> list[ThrowGoal]:
                 continue
             nest = nests[j]
             part = job.parts[arrival.part]
-            rule = _rules_for(job, arrival, nest)
+            rule = job.rule_for(arrival, nest)
             here = held_in(part, nest, nest.name)
             # a restart solves the throws before the struck pair again, in the same cell: reuse them
             key = (arrival.part, arrival.pose, nest.name, tuple(p.name for p in placed))
@@ -327,10 +319,10 @@ def _unassigned(ctx: _Context, a: int, arrival: Arrival, row: np.ndarray, nests,
     job = ctx.job
     options = [n.name for n, s in zip(nests, row) if np.isfinite(s)]
     if not options:  # no nest has a throw at all: say why for the first one its rules allow
-        nest = next((n for n in nests if _rules_for(job, arrival, n) is not None), None)
+        nest = next((n for n in nests if job.rule_for(arrival, n) is not None), None)
         if nest is not None:
             part = job.parts[arrival.part]
-            rule = _rules_for(job, arrival, nest).rule("clear")
+            rule = job.rule_for(arrival, nest).rule("clear")
             return solve_goal(ctx, a + 1, arrival, part, held_in(part, nest, nest.name),
                               job.scene.bodies(job.margin, nest, placed), rule)
     why = (f"every nest it could go to ({', '.join(options)}) is given to a part the assignment rates higher"

@@ -19,14 +19,18 @@ from types import MappingProxyType
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from ..files.axes import R_AP
 from ..files.errors import CellInputError, capped, did_you_mean, message, referred
-from ..files.load import LayoutSpec, PartSpec, PathLike, R_AP, load_file, load_layout, load_part
+from ..files.load import LayoutSpec, PartSpec, load_part
 from ..files.marked_yaml import Marks
 from ..files.paths import resolve_reference
-from ..geometry.scene import Placed, Scene, build_scene, goal_pose, held_extent, placed_on
-from ..files.schema_job import JobFile
+from ..files.read import PathLike, load_file
+from ..files.schema_job import JobFile, SortRule
+from ..files.units import MM
+from ..geometry.layout_checks import load_layout
+from ..geometry.scene import Nest, Placed, Scene, build_scene, goal_pose, held_extent, placed_on
 
-_MM = 1e-3
+Kind = tuple[str, str]  # a kind of arrival: (part name, resting pose)
 
 
 @dataclass(frozen=True)
@@ -36,6 +40,10 @@ class Arrival:
     part: str
     pose: str
     where: tuple = ()
+
+    @property
+    def kind(self) -> Kind:
+        return (self.part, self.pose)
 
 
 @dataclass(frozen=True)
@@ -49,6 +57,8 @@ class JobSpec:
     layout : the loaded layout; ``scene`` its geometry.
     parts : part name → loaded part.
     feed : the parts in arrival order (a random feed expanded with its seed).
+    routes : for each kind of arrival (part, pose), pallet → the first sort rule that sends it there
+        without turning it over (empty for an assembly).
     """
 
     data: JobFile
@@ -58,6 +68,7 @@ class JobSpec:
     parts: Mapping[str, PartSpec] = field(repr=False)
     scene: Scene = field(repr=False)
     feed: tuple[Arrival, ...]
+    routes: Mapping[Kind, Mapping[str, SortRule]] = field(default_factory=lambda: MappingProxyType({}), repr=False)
 
     @property
     def name(self) -> str:
@@ -66,7 +77,11 @@ class JobSpec:
     @property
     def margin(self) -> float:
         """The safety clearance [m]."""
-        return self.data.margin_mm * _MM
+        return self.data.margin_mm * MM
+
+    def rule_for(self, arrival: Arrival, nest: Nest) -> SortRule | None:
+        """The sort rule that sends ``arrival`` into ``nest`` (None: none does)."""
+        return self.routes.get(arrival.kind, {}).get(nest.pallet)
 
 
 def expand_feed(data: JobFile, parts: Mapping[str, PartSpec]) -> tuple[Arrival, ...]:
@@ -126,13 +141,15 @@ def load_job(path: PathLike) -> JobSpec:
     scene = build_scene(layout)
     _check_feed(data, parts, errors)
     feed = expand_feed(data, parts)
+    routes = {}
     if data.sort is not None:
-        _check_sort(data, parts, scene, feed, errors)
+        routes = _check_sort(data, parts, scene, feed, errors)
     else:
         _check_assemble(data, parts, scene, feed, errors)
     if errors:
         raise fail()
-    return JobSpec(data, Path(os.fspath(path)), marks, layout, MappingProxyType(parts), scene, feed)
+    routes = MappingProxyType({kind: MappingProxyType(to) for kind, to in routes.items()})
+    return JobSpec(data, Path(os.fspath(path)), marks, layout, MappingProxyType(parts), scene, feed, routes)
 
 
 def _part_ref(parts, name: str, pose: str | None, here: tuple, errors) -> PartSpec | None:
@@ -162,9 +179,27 @@ def _turns_over(part: PartSpec, pose: str, R_FP: np.ndarray) -> bool:
     return abs(M[2, 2] - 1.0) > 1e-6
 
 
-def _check_sort(data: JobFile, parts, scene: Scene, feed, errors) -> None:
+def _check_sort(data: JobFile, parts, scene: Scene, feed, errors) -> dict[Kind, dict[str, SortRule]]:
+    """Every sort rule and arrival checked; the routes of every kind of arrival (see :attr:`JobSpec.routes`)."""
     pallets = {p.name: p for p in scene.pallets}
-    rules = []  # (index, rule, part) of the rules that refer to things that exist
+    rules = _usable_rules(data, parts, pallets, errors)
+    if len(rules) < len(data.sort):
+        return {}
+    routes, flipped = _routes(feed, rules, pallets)
+    for arrival in feed:
+        if not routes[arrival.kind]:
+            turned = flipped[arrival.kind]
+            what = ("; ".join(turned) + ", and a planar throw cannot turn a part over") if turned else \
+                "no rule names this part and pose"
+            errors.append((arrival.where, f"no sort rule can take {arrival.part} arriving {arrival.pose!r}: {what}"))
+    if not errors:
+        _enough_nests(feed, routes, scene, errors)
+    return routes
+
+
+def _usable_rules(data: JobFile, parts, pallets, errors) -> list[tuple[int, SortRule, PartSpec]]:
+    """(index, rule, part) of every rule whose part, pose and pallet exist and whose pallet's pockets fit the part."""
+    rules = []
     for i, rule in enumerate(data.sort):
         here = ("sort", i)
         part = _part_ref(parts, rule.part, rule.pose, here, errors)
@@ -181,34 +216,33 @@ def _check_sort(data: JobFile, parts, scene: Scene, feed, errors) -> None:
                                                f"across as held, the mouth is {nest.width * 1e3:.1f} mm"))
             continue
         rules.append((i, rule, part))
-    if len(rules) < len(data.sort):
-        return
-    # which nests each arrival may go to: rules for its part (and pose) whose pallet holds it without turning it
-    # over — worked out once per part and pose, not per arrival (a feed of 1000 and 2000 rules took minutes)
-    nests = [n for p in scene.pallets for n in p.nests]
-    in_pallet = {name: [j for j, n in enumerate(nests) if n.pallet == name] for name in pallets}
-    kinds: dict[tuple[str, str], tuple[np.ndarray, list[str]]] = {}
+    return rules
+
+
+def _routes(feed, rules, pallets) -> tuple[dict[Kind, dict[str, SortRule]], dict[Kind, list[str]]]:
+    """For each kind of arrival, pallet → the first rule that sends it there without turning it over; and the rules
+    that would turn it over. Worked out once per part and pose, not per arrival (a feed of 1000 and 2000 rules took
+    minutes)."""
+    routes: dict[Kind, dict[str, SortRule]] = {}
+    flipped: dict[Kind, list[str]] = {}
     for arrival in feed:
-        if (arrival.part, arrival.pose) in kinds:
+        if arrival.kind in routes:
             continue
-        row, flipped = np.zeros(len(nests), bool), []
+        routes[arrival.kind], flipped[arrival.kind] = {}, []
         for i, rule, part in rules:
-            if rule.part != arrival.part or (rule.pose is not None and rule.pose != arrival.pose):
+            if rule.part != arrival.part or rule.pose not in (None, arrival.pose):
                 continue
             if _turns_over(part, arrival.pose, pallets[rule.pallet].nests[0].R_NP):
-                flipped.append(f"sort[{i}] ({rule.pallet} holds it the other face up)")
-                continue
-            row[in_pallet[rule.pallet]] = True
-        kinds[(arrival.part, arrival.pose)] = (row, flipped)
-    allowed = np.array([kinds[(a.part, a.pose)][0] for a in feed], bool).reshape(len(feed), len(nests))
-    for a, arrival in enumerate(feed):
-        if not allowed[a].any():
-            flipped = kinds[(arrival.part, arrival.pose)][1]
-            what = ("; ".join(flipped) + ", and a planar throw cannot turn a part over") if flipped else \
-                "no rule names this part and pose"
-            errors.append((arrival.where, f"no sort rule can take {arrival.part} arriving {arrival.pose!r}: {what}"))
-    if errors:
-        return
+                flipped[arrival.kind].append(f"sort[{i}] ({rule.pallet} holds it the other face up)")
+            else:
+                routes[arrival.kind].setdefault(rule.pallet, rule)
+    return routes, flipped
+
+
+def _enough_nests(feed, routes, scene: Scene, errors) -> None:
+    """A feed with more parts than the rules have nests for is an error at the feed."""
+    nests = scene.nests
+    allowed = np.array([[n.pallet in routes[a.kind] for n in nests] for a in feed], bool).reshape(len(feed), len(nests))
     rows, cols = linear_sum_assignment(-allowed.astype(float))
     placed = int(allowed[rows, cols].sum())
     if placed < len(feed):
@@ -227,11 +261,7 @@ def _check_assemble(data: JobFile, parts, scene: Scene, feed, errors) -> None:
         here = ("assemble", i)
         arrival = feed[i] if i < len(feed) else None
         if data.feed is not None and arrival is not None:
-            if arrival.part != step.part:
-                errors.append((arrival.where + ("part",), f"step {step.name!r} needs {step.part}, the feed brings {arrival.part}"))
-            elif step.pose is not None and arrival.pose != step.pose:
-                errors.append((arrival.where + ("pose",), f"step {step.name!r} takes {step.part} in pose {step.pose!r}, "
-                                                          f"the feed brings it {arrival.pose!r}"))
+            errors.extend(_feed_brings(step, arrival))
         part = _part_ref(parts, step.part, step.pose, here, errors)
         if step.name in fixtures:
             errors.append((here + ("name",), f"{step.name!r} is already the name of a fixture"))
@@ -249,3 +279,12 @@ def _check_assemble(data: JobFile, parts, scene: Scene, feed, errors) -> None:
                                            f"(a planar throw keeps the face it shows the viewer)"))
         targets[step.name] = placed
 
+
+def _feed_brings(step, arrival: Arrival) -> list[tuple[tuple, str]]:
+    """The problem, if any, with the part the feed brings for an assembly step (the wrong part, or the wrong pose)."""
+    if arrival.part != step.part:
+        return [(arrival.where + ("part",), f"step {step.name!r} needs {step.part}, the feed brings {arrival.part}")]
+    if step.pose is not None and arrival.pose != step.pose:
+        return [(arrival.where + ("pose",), f"step {step.name!r} takes {step.part} in pose {step.pose!r}, "
+                                            f"the feed brings it {arrival.pose!r}")]
+    return []

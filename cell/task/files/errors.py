@@ -18,7 +18,7 @@ from pydantic import BaseModel, ValidationError
 from cell.limits import MAX_ERRORS
 
 from .marked_yaml import FieldPath, Mark, Marks
-from .schema import FieldError, FieldErrors, format_number
+from .fields import FieldError, FieldErrors, format_number
 
 
 class CellInputError(Exception):

@@ -7,7 +7,7 @@ frame F is said with part axes, as for a resting pose on the arm: ``down`` is
 the part axis along F's −y, ``along`` the one along F's +x.
 
 Cross-item rules (unique names, nothing in the arm's way, every nest within
-reach) need geometry and are checked by :func:`cell.task.geometry.scene.check_layout`.
+reach) need geometry and are checked by :mod:`cell.task.geometry.layout_checks`.
 """
 
 from __future__ import annotations
@@ -18,12 +18,13 @@ from pydantic import Field, Strict, model_validator
 
 from cell.limits import MAX_COUNT
 
-from .schema import _AXES, Axis, FieldError, Name, Number, Positive, Text, _File, _raise_all, format_number as _num
+from .axes import Axis, perpendicular_to
+from .fields import FieldError, FileModel, Name, Number, Positive, Text, format_number as _num, raise_all
 
 Count = Annotated[int, Strict(), Field(ge=1, le=MAX_COUNT)]  # le: 10^9 nests would fill the memory
 
 
-class PlanarPose(_File):
+class PlanarPose(FileModel):
     """A frame in the throwing plane: its origin and its angle."""
 
     x_mm: Number = Field(description="x of the origin (right of the pivot) [mm].")
@@ -31,7 +32,7 @@ class PlanarPose(_File):
     angle_deg: Number = Field(default=0.0, description="Angle of the frame's x axis from the plane's x axis, counter-clockwise [deg].")
 
 
-class Orientation(_File):
+class Orientation(FileModel):
     """How a part sits in a planar frame F, named by its axes (as a resting pose on the arm)."""
 
     down: Axis = Field(description="Part axis that points along −y of the frame: one of +x -x +y -y +z -z.")
@@ -40,7 +41,7 @@ class Orientation(_File):
     @model_validator(mode="after")
     def _perpendicular(self) -> Orientation:
         if self.down[1] == self.along[1]:
-            allowed = ", ".join(a for a in _AXES if a[1] != self.down[1])
+            allowed = ", ".join(perpendicular_to(self.down))
             raise FieldError(("along",), f"must be perpendicular to down ({self.down}): one of {allowed}")
         return self
 
@@ -53,7 +54,7 @@ class Placement(Orientation):
     angle_deg: Number = Field(default=0.0, description="The part (with its own planar frame) turned this much, counter-clockwise [deg].")
 
 
-class Pocket(_File):
+class Pocket(FileModel):
     """The pocket of a nest: a rectangular recess whose mouth lies on the pallet's mouth line."""
 
     width_mm: Positive = Field(description="Width of the mouth, along the pallet's x [mm].")
@@ -66,7 +67,7 @@ class Held(Orientation):
     angle_deg: Number = Field(default=0.0, description="The held part turned this much in the nest, counter-clockwise [deg].")
 
 
-class Ledge(_File):
+class Ledge(FileModel):
     """A support beside each nest's mouth, on the side gravity pulls the held part to.
 
     A shallow pocket holds only the end of a long part: its centre of mass is
@@ -83,7 +84,7 @@ class Ledge(_File):
     length_mm: Positive = Field(description="How far the ledge reaches out of the mouth [mm] (beyond the held part's centre of mass).")
 
 
-class Nests(_File):
+class Nests(FileModel):
     """A row of identical nests along the pallet's x axis, centred on the pallet frame's origin."""
 
     count: Count = Field(default=1, description="Number of nests in the row.")
@@ -98,7 +99,7 @@ class Nests(_File):
     ledge: Ledge | None = Field(default=None, description="A support beside each mouth under the held part (none: the pocket alone).")
 
 
-class Pallet(_File):
+class Pallet(FileModel):
     """A storage pallet: a row of nests in a block, its mouths facing the pallet frame's +y."""
 
     name: Name = Field(description="Name of the pallet, used by jobs (sort rules) and in messages.")
@@ -127,11 +128,11 @@ class Pallet(_File):
                 ("nests", "pitch_mm"),
                 f"must be > pocket.width_mm ({_num(n.pocket.width_mm)}) to leave a wall between nests (got {_num(n.pitch_mm)})",
             ))
-        _raise_all(errors)
+        raise_all(errors)
         return self
 
 
-class Conveyor(_File):
+class Conveyor(FileModel):
     """The conveyor that delivers parts onto the arm."""
 
     rate_per_min: Positive = Field(description="Parts delivered per minute.")
@@ -144,7 +145,7 @@ class Conveyor(_File):
     thickness_mm: Positive = Field(default=40.0, description="Thickness of the belt's body below its top surface [mm].")
 
 
-class Fixture(_File):
+class Fixture(FileModel):
     """A part held fixed in the cell, e.g. the base an assembly is built on."""
 
     name: Name = Field(description="Name of the fixture, used by jobs (assembly targets) and in messages.")
@@ -152,7 +153,7 @@ class Fixture(_File):
     pose: Placement = Field(description="Where the part frame sits in the plane, and how the part is turned.")
 
 
-class Obstacle(_File):
+class Obstacle(FileModel):
     """Anything else in the cell, as a rectangle."""
 
     name: Name = Field(description="Name of the obstacle, used in messages.")
@@ -160,7 +161,7 @@ class Obstacle(_File):
     pose: PlanarPose = Field(description="The obstacle frame: origin at the rectangle's centre.")
 
 
-class Landing(_File):
+class Landing(FileModel):
     """How a thrown part is caught, and when it counts as placed."""
 
     friction: Number = Field(default=0.8, ge=0, description="Friction of pallets, fixtures and placed parts against a landing part (the pair's value).")

@@ -19,13 +19,13 @@ from pydantic import Field, Strict, field_validator, model_validator
 
 from cell.limits import MAX_SEED
 
-from .schema import FieldError, Name, Number, Positive, Text, _exactly_one, _File, _raise_all
+from .fields import FieldError, FileModel, Name, Number, Positive, Text, exactly_one, raise_all
 from .schema_cell import Count, Placement
 
 YdotWord = Literal["apex", "clear", "vertical"]
 
 
-class _YdotRule(_File):
+class _YdotRule(FileModel):
     """The ẏ rule of a goal: a word, or an explicit value (exactly one; default: the kind's default)."""
 
     ydot: YdotWord | None = Field(
@@ -48,7 +48,7 @@ class _YdotRule(_File):
         return self.ydot or default
 
 
-class FeedItem(_File):
+class FeedItem(FileModel):
     """One part arriving on the arm."""
 
     part: Name = Field(description="The part, by the name in its part file.")
@@ -61,7 +61,7 @@ class MixItem(FeedItem):
     weight: Positive = Field(default=1.0, description="Relative frequency.")
 
 
-class RandomFeed(_File):
+class RandomFeed(FileModel):
     """A seeded random stream of arrivals: the same seed gives the same parts in the same order."""
 
     seed: Annotated[int, Strict(), Field(ge=0, le=MAX_SEED)] = Field(description="Seed of the random stream (numpy: not negative).")
@@ -69,7 +69,7 @@ class RandomFeed(_File):
     mix: tuple[MixItem, ...] = Field(min_length=1, description="The kinds of arrival and their weights.")
 
 
-class Feed(_File):
+class Feed(FileModel):
     """The parts the conveyor delivers, in order: an explicit sequence or a seeded random stream."""
 
     sequence: tuple[FeedItem, ...] | None = Field(default=None, min_length=1, description="The parts in arrival order.")
@@ -77,7 +77,7 @@ class Feed(_File):
 
     @model_validator(mode="after")
     def _one_kind(self) -> Feed:
-        _raise_all([e for e in [_exactly_one(self, ("sequence", "random"))] if e])
+        raise_all([e for e in [exactly_one(self, ("sequence", "random"))] if e])
         return self
 
 
@@ -102,7 +102,7 @@ class AssembleStep(_YdotRule):
     )
 
 
-class JobFile(_File):
+class JobFile(FileModel):
     """A job file (``tasks/*.yaml``)."""
 
     name: Name = Field(description="Name of the job.")
@@ -129,10 +129,10 @@ class JobFile(_File):
 
     @model_validator(mode="after")
     def _what_to_do(self) -> JobFile:
-        errors = [e for e in [_exactly_one(self, ("sort", "assemble"))] if e]
+        errors = [e for e in [exactly_one(self, ("sort", "assemble"))] if e]
         if self.sort is not None and self.feed is None:
             errors.append(FieldError(("feed",), "required key missing (a sorting job sorts the parts its feed brings)"))
-        _raise_all(errors)
+        raise_all(errors)
         return self
 
 

@@ -1,4 +1,4 @@
-"""The ``--ranges FILE`` of ``cell sweep``: YAML that narrows, widens or pins the default ranges.
+"""The ``--ranges FILE`` of ``cell sweep``: the parameters a sweep varies, their default ranges, and the file.
 
 .. code-block:: yaml
 
@@ -8,25 +8,86 @@
 
 Parameters not named keep their default range. Errors are the loader's:
 ``file:line:col: ranges.<name>.low: ...``, with did-you-mean for a misspelt name.
+How a draw changes the plant is :func:`cell.sweep.ranges.perturbed`: every
+parameter changes the plant only, never the nominal model. Factors multiply
+the layout's value; ``_mm`` names are offsets or values in mm.
+
+Default ranges (the uncertainty of a cell built to the paper's description,
+measured with ordinary tools):
+
+=========================  ==============  =============================================================
+parameter                  default range   what it changes
+=========================  ==============  =============================================================
+part_mass_factor           0.90 – 1.10     the part's mass (on top of the layout's part_error)
+part_inertia_factor        0.85 – 1.15     the part's inertia about its CoM
+plate_friction_factor      0.85 – 1.15     friction between the part and the arm's thin plate
+stopper_friction           0.0 – 0.15      friction on the stoppers (the paper assumes none)
+stopper_height_offset_mm   −0.3 – +0.3     the plant's stopper height against the model's
+kp_factor, kd_factor       0.8 – 1.25      the joint's PD gains
+joint_viscous_factor       0.5 – 2.0       the joint's viscous friction
+joint_coulomb_factor       0.5 – 1.5       the joint's Coulomb friction
+camera_noise_mm            0.05 – 0.3      marker noise (1 σ, per coordinate)
+camera_drop_probability    0.0 – 0.15      frames lost
+camera_outlier_probability 0.0 – 0.02      marker positions seen 20 mm off (gross errors the robust fit rejects)
+landing_friction_factor    1.0 – 1.25      friction of the nests' liners (see below)
+=========================  ==============  =============================================================
+
+The liners' friction is drawn from the layout's value *up*: the layout states
+the friction its nests are designed for (a minimum the liner must meet), and
+below it a nest may not hold its part — in the paper cell the block in
+pallet_A (at 30° to the horizontal, its CoM outside the mouth) creeps out when
+the liner's friction is below 0.76 (against 0.8 stated), a threshold
+``cell sweep --ranges`` with a wider range finds (see docs/sweep.md).
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Optional
 
 from pydantic import Field, create_model, model_validator
 
-from cell.task.files.load import load_file
-from cell.task.files.schema import FieldError, Number, _File, _in_range, _raise_all
+from .fields import FieldError, FileModel, Number, in_range, raise_all
 
-from cell.sweep.ranges import DEFAULT_RANGES, PARAMETERS, Range
+
+@dataclass(frozen=True)
+class Range:
+    """A parameter drawn uniformly in [low, high] (low == high pins it)."""
+
+    name: str
+    low: float
+    high: float
+    doc: str = ""
+
+    def at(self, u: float) -> float:
+        """The value at the unit-interval coordinate ``u``."""
+        return float(self.low + (self.high - self.low) * u)
+
+
+DEFAULT_RANGES: tuple[Range, ...] = (
+    Range("part_mass_factor", 0.90, 1.10, "the part's mass"),
+    Range("part_inertia_factor", 0.85, 1.15, "the part's inertia about its CoM"),
+    Range("plate_friction_factor", 0.85, 1.15, "part–plate friction"),
+    Range("stopper_friction", 0.0, 0.15, "part–stopper friction"),
+    Range("stopper_height_offset_mm", -0.3, 0.3, "plant stopper height minus the model's"),
+    Range("kp_factor", 0.8, 1.25, "joint P gain"),
+    Range("kd_factor", 0.8, 1.25, "joint D gain"),
+    Range("joint_viscous_factor", 0.5, 2.0, "joint viscous friction"),
+    Range("joint_coulomb_factor", 0.5, 1.5, "joint Coulomb friction"),
+    Range("camera_noise_mm", 0.05, 0.3, "marker noise, 1 sigma"),
+    Range("camera_drop_probability", 0.0, 0.15, "frames lost"),
+    Range("camera_outlier_probability", 0.0, 0.02, "marker positions seen far off"),
+    Range("landing_friction_factor", 1.0, 1.25, "nest liner friction"),
+)
+PARAMETERS = {r.name: r for r in DEFAULT_RANGES}
+
 
 PROBABILITIES = ("camera_drop_probability", "camera_outlier_probability")
 NON_NEGATIVE = ("stopper_friction", "camera_noise_mm", *PROBABILITIES)
 
 
-class Interval(_File):
+class Interval(FileModel):
     """A range [low, high] to draw a parameter from uniformly; a bare number pins it (low = high)."""
 
     low: Number = Field(description="The lowest value drawn (in the parameter's unit: a factor, mm, or none).")
@@ -38,7 +99,7 @@ class Interval(_File):
         if isinstance(value, (int, float)) and not isinstance(value, bool):
             if not math.isfinite(value):
                 raise ValueError(f"must be a finite number (got {value})")
-            return {"low": _in_range(float(value)), "high": float(value)}
+            return {"low": in_range(float(value)), "high": float(value)}
         return value
 
     @model_validator(mode="after")
@@ -61,25 +122,17 @@ def _physical(table):
             errors.append(FieldError((name, "low"), f"must not be negative (got {entry.low:g})"))
         if name in PROBABILITIES and entry.high >= 1:
             errors.append(FieldError((name, "high"), f"a probability must be below 1 (got {entry.high:g})"))
-    _raise_all(errors)
+    raise_all(errors)
     return table
 
 
-RangeTable = create_model("RangeTable", __base__=_File, __validators__={"physical": model_validator(mode="after")(_physical)},
+RangeTable = create_model("RangeTable", __base__=FileModel, __validators__={"physical": model_validator(mode="after")(_physical)},
                           **{r.name: (Optional[Interval], Field(None, description=f"{r.doc} (default {r.low:g} to {r.high:g})"))
                              for r in DEFAULT_RANGES})
 
 
-class RangesFile(_File):
+class RangesFile(FileModel):
     """A sweep's ranges file: the parameters whose default ranges it changes."""
 
     ranges: RangeTable = Field(description="Parameter name → {low, high} or a pinned value; the rest keep their defaults.")  # type: ignore[valid-type]
 
-
-def load_ranges(path=None) -> tuple[Range, ...]:
-    """The ranges a sweep draws from: the defaults, changed by ``path`` (None: the defaults)."""
-    if path is None:
-        return DEFAULT_RANGES
-    table = load_file(path, RangesFile).data.ranges
-    return tuple(r if getattr(table, r.name) is None else Range(r.name, getattr(table, r.name).low, getattr(table, r.name).high, r.doc)
-                 for r in DEFAULT_RANGES)

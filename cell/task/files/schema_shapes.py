@@ -10,10 +10,10 @@ from __future__ import annotations
 
 from pydantic import Field, model_validator
 
-from .schema import FieldError, Positive, _File, _raise_all, format_number as _num
+from .fields import FieldError, FileModel, Positive, format_number as _num, raise_all
 
 
-class HShape(_File):
+class HShape(FileModel):
     """The letter H: two legs along z joined by a crossbar centred on the legs' height."""
 
     width_mm: Positive = Field(description="Overall width along x, outside of one leg to the outside of the other [mm].")
@@ -30,11 +30,11 @@ class HShape(_File):
                                                   f"(got {_num(self.leg_mm)})"))
         if self.bar_mm >= self.height_mm:
             errors.append(FieldError(("bar_mm",), f"must be < height_mm ({_num(self.height_mm)}) (got {_num(self.bar_mm)})"))
-        _raise_all(errors)
+        raise_all(errors)
         return self
 
 
-class TShape(_File):
+class TShape(FileModel):
     """The letter T: a bar along x on top (+z) and a stem below it, centred on x."""
 
     width_mm: Positive = Field(description="Width of the bar along x [mm].")
@@ -50,5 +50,5 @@ class TShape(_File):
             errors.append(FieldError(("stem_mm",), f"must be < width_mm ({_num(self.width_mm)}) (got {_num(self.stem_mm)})"))
         if self.bar_mm >= self.height_mm:
             errors.append(FieldError(("bar_mm",), f"must be < height_mm ({_num(self.height_mm)}) (got {_num(self.bar_mm)})"))
-        _raise_all(errors)
+        raise_all(errors)
         return self

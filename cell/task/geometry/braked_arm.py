@@ -32,10 +32,10 @@ import numpy as np
 
 from cell.model import ThrowModel
 
+from ..files.units import MM
 from .clearance import Body
 from .planar import Pose2, convex_hull, rectangle
 
-_MM = 1e-3
 SHORT = 0.3  # the plant's arm may stop this fraction of the nominal braking angle short of the nominal stop
 STEP_S = 5e-4  # integration step of the braking [s] (the plant's)
 NAME = "braked arm"  # what messages call it (``arm`` names the arm's own limits)
@@ -55,8 +55,8 @@ class BrakedArm:
     @classmethod
     def of(cls, layout, model: ThrowModel, margin: float) -> BrakedArm:
         a = layout.data.arm
-        L, t, off = a.plate.length_mm * _MM, a.plate.thickness_mm * _MM, a.pivot_offset_mm * _MM
-        return cls(model, (-off - L / 2, -off + L / 2, -t, 0.0), (a.thrower_plate.thickness_mm + a.stoppers.height_mm) * _MM,
+        L, t, off = a.plate.length_mm * MM, a.plate.thickness_mm * MM, a.pivot_offset_mm * MM
+        return cls(model, (-off - L / 2, -off + L / 2, -t, 0.0), (a.thrower_plate.thickness_mm + a.stoppers.height_mm) * MM,
                    float(layout.data.plant.release.brake_fraction), float(margin))
 
     def stop(self, theta: float, theta_dot: float) -> tuple[float, float]:

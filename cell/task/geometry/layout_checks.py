@@ -1,12 +1,18 @@
-"""Rules of a layout that need geometry: unique names, nothing in the arm's way, every nest within reach.
+"""Rules of a layout that need geometry, and :func:`load_layout`: a layout read, its fixtures' parts loaded, checked.
 
-:func:`check_layout` runs after the schema (from :func:`cell.task.files.load.load_layout`)
-and reports every problem at once, each at the key it is about.
+Each rule (:data:`RULES`) looks at the layout and its bodies and gives
+(field path, message) for every problem it finds; :func:`check_layout` runs
+them all and reports every problem at once, each at the key it is about:
 
+- **Names.** Pallets, fixtures and obstacles have unique names, and none is
+  called ``conveyor`` when the layout has one.
+- **The conveyor** sets parts down within the thin plate's range and the
+  joint limits.
 - **The arm's swept region.** The arm (its main plate, with the thin plate
   and stoppers on top) turning through its whole joint range is swept with
   the same certified clearance check as a flight (:mod:`cell.task.geometry.clearance`):
   no pallet, fixture, obstacle or the conveyor may touch it.
+- **Overlaps.** No two bodies overlap (touching is fine: a part resting on its base).
 - **Reach.** A nest is out of reach when no throw passes through its mouth's
   centre at all: for every release angle and radius in the arm's range (on a
   fine grid, with the part's CoM 5–60 mm above the thin plate), the release
@@ -17,16 +23,23 @@ and reports every problem at once, each at the key it is about.
 
 from __future__ import annotations
 
+import dataclasses
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass
+from types import MappingProxyType
+
 import numpy as np
 
+from ..files.errors import CellInputError, message
+from ..files.load import LayoutSpec, fixture_parts, read_layout
+from ..files.marked_yaml import FieldPath
+from ..files.nominal import arm_model
+from ..files.read import PathLike
+from ..files.units import MM
 from .clearance import Body, Motion, static_distance, sweep
-from ..files.errors import CellInputError, message, referred
-from ..files.load import LayoutSpec, arm_model, load_part
-from ..files.paths import resolve_reference
 from .planar import Pose2, rectangle
 from .scene import conveyor_pieces, obstacle_pieces, pallet_body, placed_on
 
-_MM = 1e-3
 REACH_SLACK = 1.02  # a nest is out of reach when even the best release needs 2 % more speed than the arm has
 TOUCH = 5e-5  # m: bodies closer than this count as overlapping (the certified bound's tolerance)
 
@@ -34,9 +47,9 @@ TOUCH = 5e-5  # m: bodies closer than this count as overlapping (the certified b
 def arm_sweep_pieces(layout: LayoutSpec) -> tuple[np.ndarray, ...]:
     """The arm in its own frame (u along the arm, v up from its top surface): plate, thin plate and stoppers, m."""
     a = layout.data.arm
-    half, off = a.plate.length_mm * _MM / 2, a.pivot_offset_mm * _MM
-    top = (a.thrower_plate.thickness_mm + a.stoppers.height_mm) * _MM
-    return (rectangle(-half + off, half + off, -a.plate.thickness_mm * _MM, top),)
+    half, off = a.plate.length_mm * MM / 2, a.pivot_offset_mm * MM
+    top = (a.thrower_plate.thickness_mm + a.stoppers.height_mm) * MM
+    return (rectangle(-half + off, half + off, -a.plate.thickness_mm * MM, top),)
 
 
 def reach_ratio(layout: LayoutSpec, point) -> float:
@@ -77,88 +90,118 @@ def _overlap(pieces_a, pieces_b) -> float:
     return min((static_distance([a[i]], [b[j]]) for i, j in pairs), default=0.0)
 
 
-def check_layout(layout: LayoutSpec) -> None:
-    """Raise :class:`CellInputError` with every geometric problem of the layout (nothing if it has none)."""
-    data, source, marks = layout.data, str(layout.path), layout.marks
-    errors: list[tuple[tuple, str]] = []  # (field path, message)
-    elsewhere: list[str] = []  # problems of the files the layout refers to, in their own files
+@dataclass(frozen=True)
+class Located:
+    """A body of the cell and the key of the layout that a message about it points at."""
 
+    where: FieldPath
+    body: Body
+
+
+Problems = Iterable[tuple[FieldPath, str]]
+Rule = Callable[[LayoutSpec, list[Located]], Problems]
+
+
+def cell_bodies(layout: LayoutSpec) -> list[Located]:
+    """Every body of the cell (pallets, the fixtures whose parts loaded, obstacles, the conveyor), at its key."""
+    data = layout.data
+    out = [Located(("pallets", i, "pose"), pallet_body(p).body(0.0)) for i, p in enumerate(data.pallets)]
+    out += [Located(("fixtures", i, "pose"), placed_on(layout.fixture_parts[fx.name], Pose2(), fx.pose, fx.name).body(0.0))
+            for i, fx in enumerate(data.fixtures) if fx.name in layout.fixture_parts]
+    out += [Located(("obstacles", i, "pose"), Body(o.name, obstacle_pieces(o), 0.0)) for i, o in enumerate(data.obstacles)]
+    if data.conveyor is not None:
+        out.append(Located(("conveyor", "end"), Body("conveyor", conveyor_pieces(data.conveyor), 0.0)))
+    return out
+
+
+def unique_names(layout: LayoutSpec, bodies: list[Located]) -> Problems:
+    data = layout.data
     seen: dict[str, tuple] = {}
     for kind in ("pallets", "fixtures", "obstacles"):
         for i, item in enumerate(getattr(data, kind)):
             here = (kind, i, "name")
             if item.name == "conveyor" and data.conveyor is not None:
-                errors.append((here, "'conveyor' names the layout's conveyor: choose another name"))
+                yield here, "'conveyor' names the layout's conveyor: choose another name"
             elif item.name in seen:
                 first = seen[item.name]
-                errors.append((here, f"duplicate name {item.name!r} (also {first[0]}[{first[1]}])"))
+                yield here, f"duplicate name {item.name!r} (also {first[0]}[{first[1]}])"
             else:
                 seen[item.name] = (kind, i)
 
-    arm = data.arm
-    if data.conveyor is not None:
-        cv = data.conveyor
-        lo, hi = arm.thrower_plate.radius_min_mm, arm.thrower_plate.radius_max_mm
-        if not lo <= cv.radius_mm <= hi:
-            errors.append((("conveyor", "radius_mm"), f"must lie in the thin plate's range [{lo:g}, {hi:g}] (got {cv.radius_mm:g})"))
-        if not arm.theta_min_deg <= cv.load_angle_deg <= arm.theta_max_deg:
-            errors.append((("conveyor", "load_angle_deg"),
-                           f"must lie within the joint limits [{arm.theta_min_deg:g}, {arm.theta_max_deg:g}] (got {cv.load_angle_deg:g})"))
 
-    # every body of the cell, with the key to point at
-    bodies: list[tuple[tuple, Body]] = []
-    for i, p in enumerate(data.pallets):
-        pb = pallet_body(p)
-        bodies.append((("pallets", i, "pose"), pb.body(0.0)))
-    for i, fx in enumerate(data.fixtures):
-        path, why = resolve_reference(source, fx.part, "part file")
-        if why:
-            errors.append((("fixtures", i, "part"), why))
-            continue
-        try:
-            part = load_part(path)
-        except CellInputError as e:
-            here = ("fixtures", i, "part")
-            elsewhere.extend(referred(e.errors, source, marks.at(here), here))
-            continue
-        bodies.append((("fixtures", i, "pose"), placed_on(part, Pose2(), fx.pose, fx.name).body(0.0)))
-    for i, o in enumerate(data.obstacles):
-        bodies.append((("obstacles", i, "pose"), Body(o.name, obstacle_pieces(o), 0.0)))
-    if data.conveyor is not None:
-        bodies.append((("conveyor", "end"), Body("conveyor", conveyor_pieces(data.conveyor), 0.0)))
+def conveyor_on_the_arm(layout: LayoutSpec, bodies: list[Located]) -> Problems:
+    arm, cv = layout.data.arm, layout.data.conveyor
+    if cv is None:
+        return
+    lo, hi = arm.thrower_plate.radius_min_mm, arm.thrower_plate.radius_max_mm
+    if not lo <= cv.radius_mm <= hi:
+        yield ("conveyor", "radius_mm"), f"must lie in the thin plate's range [{lo:g}, {hi:g}] (got {cv.radius_mm:g})"
+    if not arm.theta_min_deg <= cv.load_angle_deg <= arm.theta_max_deg:
+        yield (("conveyor", "load_angle_deg"),
+               f"must lie within the joint limits [{arm.theta_min_deg:g}, {arm.theta_max_deg:g}] (got {cv.load_angle_deg:g})")
 
-    # the arm's swept region
+
+def clear_of_the_arm(layout: LayoutSpec, bodies: list[Located]) -> Problems:
+    """Nothing in the region the arm sweeps through its joint range (the same certified sweep as a flight)."""
     a = arm_model(layout)
     turn = Motion((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), a.theta_min, 1.0, a.theta_max - a.theta_min)
-    report = sweep(arm_sweep_pieces(layout), turn, [b for _, b in bodies])
-    for (here, body), got in zip(bodies, report.bodies):
+    report = sweep(arm_sweep_pieces(layout), turn, [b.body for b in bodies])
+    for located, got in zip(bodies, report.bodies):
         if got.distance < TOUCH:
             angle = np.degrees(a.theta_min + got.time)
-            errors.append((here, f"{body.name} lies in the arm's swept region (the arm reaches it at θ = {angle:.0f}°; "
-                                 f"keep it clear of the plate, which reaches {_reach(layout):.0f} mm from the pivot)"))
+            yield located.where, (f"{located.body.name} lies in the arm's swept region (the arm reaches it at θ = "
+                                  f"{angle:.0f}°; keep it clear of the plate, which reaches {_reach(layout):.0f} mm "
+                                  f"from the pivot)")
 
-    # bodies overlapping one another
-    for i, (here, body) in enumerate(bodies):
-        for there, other in bodies[i + 1:]:
-            depth = _overlap(body.pieces, other.pieces)
+
+def no_overlaps(layout: LayoutSpec, bodies: list[Located]) -> Problems:
+    for i, first in enumerate(bodies):
+        for other in bodies[i + 1:]:
+            depth = _overlap(first.body.pieces, other.body.pieces)
             if depth < -1e-9:  # touching is fine (a part resting on its base)
-                errors.append((there, f"{other.name} overlaps {body.name} (by {-depth * 1e3:.1f} mm)"))
+                yield other.where, f"{other.body.name} overlaps {first.body.name} (by {-depth * 1e3:.1f} mm)"
 
-    # every nest within reach
-    for i, p in enumerate(data.pallets):
+
+def nests_within_reach(layout: LayoutSpec, bodies: list[Located]) -> Problems:
+    for i, p in enumerate(layout.data.pallets):
         for nest in pallet_body(p).nests:
             ratio = reach_ratio(layout, nest.X_WN.p)
             if ratio > REACH_SLACK:
                 x, y = nest.X_WN.p
                 need = "no ballistic flight from the arm passes through it" if not np.isfinite(ratio) else \
                     f"the easiest flight through it needs {ratio:.2f} × the arm's top speed"
-                errors.append((("pallets", i, "pose"),
-                               f"nest {nest.index} of {p.name!r} (mouth at x = {x:.3f} m, y = {y:.3f} m) is out of reach: {need}"))
+                yield (("pallets", i, "pose"),
+                       f"nest {nest.index} of {p.name!r} (mouth at x = {x:.3f} m, y = {y:.3f} m) is out of reach: {need}")
 
+
+RULES: tuple[Rule, ...] = (unique_names, conveyor_on_the_arm, clear_of_the_arm, no_overlaps, nests_within_reach)
+
+
+def check_layout(layout: LayoutSpec, problems: Problems = (), elsewhere: Iterable[str] = ()) -> None:
+    """Raise :class:`CellInputError` with every problem of the layout: ``problems`` already found (field path,
+    message), every rule's, and ``elsewhere`` (problems of the files it refers to, in their own files)."""
+    bodies = cell_bodies(layout)
+    errors = [*problems, *(found for rule in RULES for found in rule(layout, bodies))]
+    elsewhere = list(elsewhere)
     if errors or elsewhere:
+        marks, source = layout.marks, str(layout.path)
         found = sorted(((marks.at(here), message(source, marks.at(here), here, what)) for here, what in errors),
                        key=lambda item: item[0])
         raise CellInputError([line for _, line in found] + elsewhere)
+
+
+def load_layout(path: PathLike | None = None) -> LayoutSpec:
+    """Load a layout file (None: the default): read it, load its fixtures' parts, check its geometry.
+
+    Raises
+    ------
+    CellInputError — every problem of the layout and of the part files it refers to, at once.
+    """
+    spec = read_layout(path)
+    parts, problems, elsewhere = fixture_parts(spec)
+    spec = dataclasses.replace(spec, fixture_parts=MappingProxyType(parts))
+    check_layout(spec, problems, elsewhere)
+    return spec
 
 
 def _reach(layout: LayoutSpec) -> float:

@@ -3,9 +3,10 @@
 Poses follow monogram notation: ``X_WP`` is frame P (a pallet) in W (the
 world plane), ``X_PN`` a nest in its pallet, so ``X_WN = X_WP @ X_PN``.
 Orientations of 3-D parts in a planar frame are (3, 3) rotations ``R_FP``
-(columns: P's axes in F's x, y, z); the paper plane is F's x–y plane. This
-is all 2-D bookkeeping inside the paper's plane; the conversion to the 3-D
-world of the simulator is :mod:`cell.model.frames`.
+(columns: P's axes in F's x, y, z; :mod:`cell.task.files.axes` builds them
+from the axes a file names); the paper plane is F's x–y plane. This is all
+2-D bookkeeping inside the paper's plane; the conversion to the 3-D world of
+the simulator is :mod:`cell.model.frames`.
 """
 
 from __future__ import annotations
@@ -13,12 +14,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-
-_AXIS = {
-    "+x": (1.0, 0.0, 0.0), "-x": (-1.0, 0.0, 0.0),
-    "+y": (0.0, 1.0, 0.0), "-y": (0.0, -1.0, 0.0),
-    "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0),
-}
 
 
 @dataclass(frozen=True)
@@ -62,17 +57,6 @@ def rot_z(angle: float) -> np.ndarray:
     """(3, 3) rotation by ``angle`` about the plane normal z."""
     c, s = np.cos(angle), np.sin(angle)
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-
-
-def axes_rotation(down: str, along: str, angle: float = 0.0) -> np.ndarray:
-    """(3, 3) R_FP of a part whose axis ``along`` points along +x of F and ``down`` along −y, then turned by ``angle``.
-
-    The same construction as a resting pose on the arm (:func:`cell.task.files.load.R_AP`,
-    ``outward`` ↦ u = x, ``down`` ↦ −v = −y), so R_AP = axes_rotation(down, outward).
-    """
-    a = np.array(_AXIS[along])
-    b = -np.array(_AXIS[down])
-    return rot_z(angle) @ (np.vstack([a, b, np.cross(a, b)]) + 0.0)
 
 
 def plane_angle(R: np.ndarray, tol: float = 1e-9) -> float | None:

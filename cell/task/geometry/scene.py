@@ -1,6 +1,7 @@
 """The cell as geometry in the throwing plane: pallets and their nests, fixtures, obstacles, the conveyor.
 
-Built once from a loaded layout (:func:`build_scene`), in metres and radians.
+Built once from a loaded layout (:func:`build_scene`), in metres and radians, without reading a
+file (the layout carries its fixtures' parts).
 Frames (monogram notation, :mod:`cell.task.geometry.planar`): ``X_WP`` a pallet in the
 world plane W (origin at the centre of its mouth line, y out of the mouths),
 ``X_PN`` a nest in its pallet (at the nest's mouth centre), ``X_WN = X_WP @
@@ -20,12 +21,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..files.axes import axes_rotation
+from ..files.load import LayoutSpec, PartSpec
+from ..files.units import MM
 from .clearance import Body
-from ..files.load import LayoutSpec, PartSpec, load_part
-from .planar import Pose2, axes_rotation, bounds, project, rectangle, rot_z
+from .planar import Pose2, bounds, plane_angle, project, rectangle, rot_z
 from .shapes import part_pieces
 
-_MM = 1e-3
 Rect = tuple[float, float, float, float]  # (x0, x1, y0, y1) in a planar frame, m
 
 
@@ -125,9 +127,6 @@ class Scene:
     fixtures: tuple[Placed, ...]
     obstacles: tuple[tuple[str, tuple[np.ndarray, ...]], ...]
 
-    def pallet(self, name: str) -> PalletBody:
-        return next(p for p in self.pallets if p.name == name)
-
     def fixture(self, name: str) -> Placed:
         return next(f for f in self.fixtures if f.name == name)
 
@@ -181,7 +180,7 @@ def held_extent(part: PartSpec, nest: Nest) -> tuple[float, float]:
 
 def placed_on(part: PartSpec, X_WT: Pose2, placement, name: str) -> Placed:
     """The part placed in the planar frame X_WT by a :class:`~cell.task.files.schema_cell.Placement`."""
-    X_TF = Pose2(placement.x_mm * _MM, placement.y_mm * _MM, float(np.radians(placement.angle_deg)))
+    X_TF = Pose2(placement.x_mm * MM, placement.y_mm * MM, float(np.radians(placement.angle_deg)))
     return Placed(name, part, X_WT @ X_TF, axes_rotation(placement.down, placement.along))
 
 
@@ -191,18 +190,18 @@ def placed_on(part: PartSpec, X_WT: Pose2, placement, name: str) -> Placed:
 def pallet_body(spec) -> PalletBody:
     """A :class:`~cell.task.files.schema_cell.Pallet` as geometry (m, rad)."""
     n = spec.nests
-    w, depth = n.pocket.width_mm * _MM, n.pocket.depth_mm * _MM
-    pitch = (n.pitch_mm or 0.0) * _MM
-    wall, floor = spec.wall_mm * _MM, spec.floor_mm * _MM
+    w, depth = n.pocket.width_mm * MM, n.pocket.depth_mm * MM
+    pitch = (n.pitch_mm or 0.0) * MM
+    wall, floor = spec.wall_mm * MM, spec.floor_mm * MM
     centres = [(k - (n.count - 1) / 2) * pitch for k in range(n.count)]
     left, right = centres[0] - w / 2 - wall, centres[-1] + w / 2 + wall
     rects: list[Rect] = [(left, right, -depth - floor, -depth), (left, centres[0] - w / 2, -depth, 0.0)]
     rects += [(centres[k] + w / 2, centres[k + 1] - w / 2, -depth, 0.0) for k in range(n.count - 1)]
     rects.append((centres[-1] + w / 2, right, -depth, 0.0))
-    X_WP = Pose2(spec.pose.x_mm * _MM, spec.pose.y_mm * _MM, float(np.radians(spec.pose.angle_deg)))
+    X_WP = Pose2(spec.pose.x_mm * MM, spec.pose.y_mm * MM, float(np.radians(spec.pose.angle_deg)))
     R_NP = axes_rotation(n.holds.down, n.holds.along)
     nests = tuple(
-        Nest(spec.name, k, X_WP @ Pose2(c, 0.0, 0.0), w, depth, R_NP, float(np.radians(n.holds.angle_deg)), n.catch_mm * _MM)
+        Nest(spec.name, k, X_WP @ Pose2(c, 0.0, 0.0), w, depth, R_NP, float(np.radians(n.holds.angle_deg)), n.catch_mm * MM)
         for k, c in enumerate(centres)
     )
     cavities = tuple((c - w / 2, c + w / 2, -depth, 0.0) for c in centres)
@@ -212,37 +211,33 @@ def pallet_body(spec) -> PalletBody:
         for k, c in enumerate(centres):
             end = k == (n.count - 1 if s > 0 else 0)
             beside = wall if end else pitch - w  # the wall between this pocket and the next on that side
-            face, outer = c + s * n.ledge.face_mm * _MM, c + s * (w / 2 + beside)
-            ledges[k] = (min(face, outer), max(face, outer), -depth, n.ledge.length_mm * _MM)  # from the floor out
+            face, outer = c + s * n.ledge.face_mm * MM, c + s * (w / 2 + beside)
+            ledges[k] = (min(face, outer), max(face, outer), -depth, n.ledge.length_mm * MM)  # from the floor out
         rects += [r for r in ledges if r is not None]
     return PalletBody(spec.name, X_WP, tuple(rects), cavities, nests, tuple(ledges))
 
 
 def obstacle_pieces(spec) -> tuple[np.ndarray, ...]:
     """An :class:`~cell.task.files.schema_cell.Obstacle` as one rectangle in the plane."""
-    a, b = spec.size_mm[0] * _MM / 2, spec.size_mm[1] * _MM / 2
-    X = Pose2(spec.pose.x_mm * _MM, spec.pose.y_mm * _MM, float(np.radians(spec.pose.angle_deg)))
+    a, b = spec.size_mm[0] * MM / 2, spec.size_mm[1] * MM / 2
+    X = Pose2(spec.pose.x_mm * MM, spec.pose.y_mm * MM, float(np.radians(spec.pose.angle_deg)))
     return (X.apply(rectangle(-a, a, -b, b)),)
 
 
 def conveyor_pieces(spec) -> tuple[np.ndarray, ...]:
     """The belt: a rectangle from its discharge end, running along its angle, top surface at the end's height."""
-    X = Pose2(spec.end.x_mm * _MM, spec.end.y_mm * _MM, float(np.radians(spec.end.angle_deg)))
-    return (X.apply(rectangle(0.0, spec.length_mm * _MM, -spec.thickness_mm * _MM, 0.0)),)
+    X = Pose2(spec.end.x_mm * MM, spec.end.y_mm * MM, float(np.radians(spec.end.angle_deg)))
+    return (X.apply(rectangle(0.0, spec.length_mm * MM, -spec.thickness_mm * MM, 0.0)),)
 
 
-def build_scene(layout: LayoutSpec, fixture_parts: dict[str, PartSpec] | None = None) -> Scene:
-    """The layout's cell in the plane. ``fixture_parts``: fixture name → its loaded part (default: load them)."""
-    from ..files.paths import resolve_reference
-
+def build_scene(layout: LayoutSpec) -> Scene:
+    """The layout's cell in the plane (a loaded layout: its fixtures' parts are read with it)."""
     data = layout.data
     fixtures = []
     for fx in data.fixtures:
-        part = (fixture_parts or {}).get(fx.name)
-        if part is None:
-            path, _ = resolve_reference(str(layout.path), fx.part, "part file")
-            part = load_part(path)
-        fixtures.append(placed_on(part, Pose2(), fx.pose, fx.name))
+        if fx.name not in layout.fixture_parts:
+            raise ValueError(f"fixture {fx.name!r}: its part is not loaded (load the layout with load_layout)")
+        fixtures.append(placed_on(layout.fixture_parts[fx.name], Pose2(), fx.pose, fx.name))
     obstacles = [(o.name, obstacle_pieces(o)) for o in data.obstacles]
     if data.conveyor is not None:
         obstacles.append(("conveyor", conveyor_pieces(data.conveyor)))
@@ -279,8 +274,6 @@ def goal_pose(placed: Placed, R_AP: np.ndarray) -> tuple[float, float, float] | 
     R_WP = rot_z(φ) R_AP. None when no φ does it — the placed part shows the
     other face to the viewer, and a planar throw cannot turn it over.
     """
-    from .planar import plane_angle
-
     phi = plane_angle(placed.R_WP @ np.asarray(R_AP, float).T, tol=1e-6)
     if phi is None:
         return None

@@ -1,0 +1,116 @@
+"""File model of a layout's ``plant:`` section: how the simulated world differs from the nominal model.
+
+Only :mod:`cell.sim` reads these (:func:`cell.sim.settings.plant_spec`); the
+planners never do. Every default is a deliberate, non-zero mismatch.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import Field, Strict, model_validator
+
+from .fields import FieldError, FileModel, Number, format_number as _num
+
+
+class PlantTracking(FileModel):
+    """The joint's PD compensator, added to the nominal model's feed-forward torque."""
+
+    kp_Nm_per_rad: Number = Field(default=120.0, gt=0, description="Proportional gain [N m/rad] (finite: the arm lags).")
+    kd_Nms_per_rad: Number = Field(default=3.0, ge=0, description="Derivative gain [N m s/rad].")
+
+
+class PlantFriction(FileModel):
+    """The joint's true friction, which the nominal model underestimates (it knows only its viscous term)."""
+
+    viscous_Nms: Number = Field(default=0.12, ge=0, description="True viscous friction [N m s/rad] (the model's is arm.viscous_friction_Nms).")
+    coulomb_Nm: Number = Field(default=0.5, ge=0, description="Coulomb friction [N m], unknown to the model.")
+    smoothing_deg_s: Number = Field(
+        default=1.0, gt=0, description="Speed [deg/s] over which the Coulomb term changes sign (tanh), so the held arm does not chatter."
+    )
+
+
+class PlantPartError(FileModel):
+    """The part's true mass properties relative to the homogeneous ones the model computes from its mesh."""
+
+    mass_factor: Number = Field(default=1.05, gt=0, description="True mass / nominal mass.")
+    inertia_factor: Number = Field(
+        default=1.10, gt=0, description="True inertia about the CoM / nominal inertia (independent of mass_factor)."
+    )
+
+
+class PlantContact(FileModel):
+    """Contact between the part and the arm. Friction and restitution are the pair's values."""
+
+    friction: Number = Field(default=1.2, ge=0, description="Friction coefficient between the part and the thin plate (rubber-lined: it carries the centripetal load, so the part leaves without touching the outer stopper).")
+    stopper_friction: Number = Field(default=0.0, ge=0, description="Friction at the stoppers (the paper assumes none).")
+    restitution: Number = Field(default=0.0, ge=0, le=1, description="Coefficient of restitution between the part and the arm.")
+    stiffness_N_per_mm: Number | None = Field(
+        default=50.0, gt=0, description="Contact stiffness per contact point [N/mm] (compliance); null: PyBullet's rigid contact."
+    )
+    damping_Ns_per_m: Number = Field(default=20.0, ge=0, description="Contact damping per contact point [N s/m] (with stiffness).")
+
+
+class PlantStoppers(FileModel):
+    """The stoppers as built (their height is arm.stoppers.height_mm)."""
+
+    inner_clearance_mm: Number = Field(
+        default=0.1, gt=0, description="Gap between the part and the inner stopper as it is put on the plate [mm] (never 0: a part "
+        "touching both stoppers exactly spins up spuriously)."
+    )
+    outer_clearance_mm: Number = Field(
+        default=2.0, gt=0, description="Gap between the part and the outer stopper [mm]. With the part bearing on the outer "
+        "stopper at release (e.g. 0.1), the stopper pushes it while it rises past the edge and slows its spin by 2-6 rad/s."
+    )
+    thickness_mm: Number = Field(default=3.0, gt=0, description="Thickness of each stopper along the arm [mm].")
+
+
+class PlantRelease(FileModel):
+    """The release: from the planned release instant the arm brakes until it stops."""
+
+    brake_fraction: Number = Field(default=1.0, gt=0, le=1, description="Braking torque as a fraction of the torque limit ξ(|θ̇|).")
+
+
+class PlantCamera(FileModel):
+    """The flight camera: markers on the part seen in the throwing plane."""
+
+    rate_hz: Number = Field(default=1000.0, gt=0, description="Frame rate [Hz]; its period must be a whole number of time steps.")
+    noise_mm: Number = Field(default=0.1, ge=0, description="Standard deviation of each marker coordinate [mm].")
+    drop_probability: Number = Field(default=0.05, ge=0, lt=1, description="Probability that a frame is lost.")
+    window_start_ms: Number = Field(default=10.0, ge=0, description="First frame after the commanded release [ms].")
+    window_end_ms: Number | None = Field(
+        default=None, gt=0, description="Last frame after the commanded release [ms]; null: the planned flight time."
+    )
+    outlier_probability: Number = Field(
+        default=0.0, ge=0, lt=0.5, description="Probability that a marker seen is a gross error (a reflection, a marker "
+        "taken for another) instead; the ballistic fit is robust to them (0: none, so seeded runs stay as they were)."
+    )
+    outlier_mm: Number = Field(default=20.0, gt=0, description="How far an outlier lies from the true marker [mm], in a random direction.")
+
+
+class Plant(FileModel):
+    """The simulated plant: integrator settings and how the world differs from the nominal model."""
+
+    time_step_ms: Number = Field(
+        default=0.5, gt=0, le=0.5,
+        description="Integrator step [ms], at most 0.5 (at 1/240 s the part sinks into the 2 mm stopper and thin walls tunnel).",
+    )
+    solver_iterations: Annotated[int, Strict(), Field(ge=1)] = Field(default=50, description="Contact solver iterations per step.")
+    settle_ms: Number = Field(default=50.0, ge=0, description="Time the part rests on the held arm before the motion [ms].")
+    tracking: PlantTracking = Field(default_factory=PlantTracking, description="The joint's PD compensator.")
+    joint_friction: PlantFriction = Field(default_factory=PlantFriction, description="The joint's true friction.")
+    part_error: PlantPartError = Field(default_factory=PlantPartError, description="The part's true mass properties.")
+    contact: PlantContact = Field(default_factory=PlantContact, description="Contact between the part and the arm.")
+    stoppers: PlantStoppers = Field(default_factory=PlantStoppers, description="The stoppers as built.")
+    release: PlantRelease = Field(default_factory=PlantRelease, description="Braking at release.")
+    camera: PlantCamera = Field(default_factory=PlantCamera, description="The flight camera.")
+
+    @model_validator(mode="after")
+    def _camera_on_the_clock(self) -> Plant:
+        steps = 1000.0 / self.camera.rate_hz / self.time_step_ms
+        if abs(steps - round(steps)) > 1e-6 or round(steps) < 1:
+            raise FieldError(
+                ("camera", "rate_hz"),
+                f"the frame period must be a whole number of time steps ({_num(self.time_step_ms)} ms; got {_num(self.camera.rate_hz)} Hz)",
+            )
+        return self
