@@ -14,7 +14,7 @@ import sys
 import warnings
 
 from .commands import compile, inspect, plan, report, run, schema, sweep, throw, validate
-from .commands.common import EXIT_BAD_INPUT, EXIT_INTERNAL
+from .commands.common import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED
 
 COMMANDS = (plan, throw, validate, schema, compile, run, inspect, report, sweep)
 
@@ -67,7 +67,7 @@ def _run(args) -> int:
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
         print("cell: interrupted", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
     except BrokenPipeError:  # `cell ... | head`: the reader left; not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0

@@ -15,35 +15,19 @@ import jsonschema
 import numpy as np
 import pytest
 
-from cell.learn import LearnOptions, Observation, learn
+from cell.learn import LearnOptions, learn
 from cell.learn import issues as K
 from cell.learn.faults import FaultyPlanner, InjectedPlannerError, PlannerFault, with_faults
 from cell.log.read import iter_log
-from cell.plan import PlanResult, PlanStatus
+from cell.plan import PlanStatus
 from cell.plan.planner import plan, raised, timed_out
 from cell.sim.camera import Frames, fit_ballistic, observe, project_markers, with_outliers
 
 from conftest import PAPER_GOAL, hand_model
+from fakes import BIAS, AffinePlant, fake_plan
 
 ROOT = Path(__file__).resolve().parents[1]
 PAPER_JOB = ROOT / "tasks" / "paper_throw.yaml"
-BIAS = np.array([0.006, -0.004, np.radians(1.2), 0.03])
-
-
-def fake_plan(model, z, feasible=True):
-    status = PlanStatus.OPTIMAL if feasible else PlanStatus.INFEASIBLE
-    return PlanResult(status, "fake", "none", 0.0, np.asarray(z, float), reason=None if feasible else "out of reach")
-
-
-class AffinePlant:
-    """z = z_d + slope (ẑ − z_d) + bias: a thrower whose response to the virtual goal is known exactly."""
-
-    def __init__(self, bias=BIAS, slope=1.0, grasp="held"):
-        self.bias, self.slope, self.grasp = np.asarray(bias, float), slope, grasp
-
-    def __call__(self, plan_result, trial):
-        z = PAPER_GOAL + self.slope * (plan_result.goal - PAPER_GOAL) + self.bias
-        return Observation(True, z, np.full(4, 1e-6), z, self.grasp)
 
 
 def kinds(trial) -> list[str]:
@@ -114,7 +98,7 @@ def test_an_unreachable_virtual_goal_halves_the_step_and_says_so():
     y_limit = PAPER_GOAL[1] + 0.002
     reachable = lambda model, z: fake_plan(model, z, feasible=z[1] <= y_limit)  # noqa: E731
     # the plant throws 8 mm short: eq (27) asks for 8 mm more than the planner can reach, then less
-    run = learn(hand_model(), PAPER_GOAL, AffinePlant([0.0, -0.008, 0.0, 0.0]), reachable, LearnOptions(max_trials=4))
+    run = learn(hand_model(), PAPER_GOAL, AffinePlant(bias=[0.0, -0.008, 0.0, 0.0]), reachable, LearnOptions(max_trials=4))
     second = run.trials[1]
     assert kinds(second) == [K.VIRTUAL_GOAL_UNREACHABLE] and "step halved 2×" in second.issues[0].detail
     assert second.virtual_goal[1] <= y_limit and second.observation is not None
@@ -295,7 +279,7 @@ def test_a_part_slipping_on_the_arm_is_reported_per_trial(paper_cell):
         run = learn(model, PAPER_GOAL, thrower, options=LearnOptions(max_trials=2))
     thrown = [t for t in run.trials if t.observation is not None]
     assert thrown and not run.converged
-    for trial, record in zip(thrown, thrower.records):
+    for trial, record in zip(thrown, (t.record for t in thrower.thrown)):
         assert _radius_change(record) > 0.5e-3  # the truth: it slid along the arm before the release
         assert K.GRASP_LOST in kinds(trial) and trial.observation.grasp == "slipped"
         assert "grasp lost before release (slipped)" in trial.note and not trial.clean
@@ -304,7 +288,7 @@ def test_a_part_slipping_on_the_arm_is_reported_per_trial(paper_cell):
     with Plant(spec, body) as plant:
         thrower = SimThrower(plant, model, 0)
         run = learn(model, PAPER_GOAL, thrower, options=LearnOptions(max_trials=1))
-    assert _radius_change(thrower.records[0]) < 0.5e-3 and kinds(run.trials[0]) == []
+    assert _radius_change(thrower.thrown[0].record) < 0.5e-3 and kinds(run.trials[0]) == []
 
 
 # --------------------------------------------------------------------------- in a job: the outcome and the log

@@ -5,35 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cell.learn import GoalError, LearnOptions, Observation, Tolerance, learn
-from cell.plan import PlanResult, PlanStatus
+from cell.learn import GoalError, LearnOptions, Observation, TargetTolerance, learn
 
 from conftest import PAPER_GOAL, hand_model
+from fakes import BIAS, AffinePlant, fake_plan
 
-TOL = Tolerance()
-
-
-def fake_plan(model, z, feasible=True):
-    status = PlanStatus.OPTIMAL if feasible else PlanStatus.INFEASIBLE
-    return PlanResult(status, "fake", "none", 0.0, np.asarray(z, float), reason=None if feasible else "out of reach")
-
-
-class AffinePlant:
-    """z = z_d + A (ẑ − z_d) + b: a plant whose map from virtual goal to outcome is known exactly."""
-
-    def __init__(self, goal, bias, slope=1.0, noise=None, truth_offset=0.0):
-        self.goal, self.bias = np.asarray(goal, float), np.asarray(bias, float)
-        self.slope = np.broadcast_to(np.asarray(slope, float), (4,))
-        self.noise = noise
-        self.truth_offset = truth_offset
-
-    def __call__(self, plan, trial):
-        z = self.goal + self.slope * (plan.goal - self.goal) + self.bias
-        measured = z + (0 if self.noise is None else self.noise(trial))
-        return Observation(True, measured, np.full(4, 1e-6), z + self.truth_offset, "held")
-
-
-BIAS = np.array([0.006, -0.004, np.radians(1.2), 0.03])  # 7 mm, 1.2°, 0.03 m/s
+TOL = TargetTolerance()
 
 
 def test_an_additive_gap_is_learned_in_one_step_and_confirmed():

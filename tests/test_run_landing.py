@@ -9,7 +9,7 @@ from cell.run.sim_thrower import command_from_plan
 from cell.model import frames
 from cell.plan import plan
 from cell.run.scene3d import WorldPose, goal_pose_world, rect_box
-from cell.run.verdict import Tolerance, judge
+from cell.run.verdict import LandingTolerance, judge
 from cell.sim.cell_world import CellContents, StaticBody, cell_plant
 from cell.sim.landing import run_production
 from cell.task import load_layout, load_part, throw_model
@@ -41,7 +41,7 @@ def test_a_body_in_the_flight_is_a_collision_with_both_names_and_the_time(paper)
     post = StaticBody("post", "obstacle", (rect_box(Pose2(0.13, 0.37, 0.0), (-0.01, 0.01, -0.01, 0.01)),))
     prod = _throw(paper, [post], {"pallet_A"})
     goal = goal_pose_world(*PAPER_GOAL[:3], part.pose("flat"))
-    landing = judge(prod, "#1 block", {"pallet_A"}, goal, part_body(part, "flat").R_AP, Tolerance(5e-3, 0.035, 0.09, 5e-3))
+    landing = judge(prod, "#1 block", {"pallet_A"}, goal, part_body(part, "flat").R_AP, LandingTolerance(5e-3, 0.035, 0.09, 5e-3))
     assert not landing.ok and landing.collision is not None
     assert landing.collision.startswith("#1 block hit post at ")
     t = float(landing.collision.split(" at ")[1].split(" s")[0])

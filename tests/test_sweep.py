@@ -11,8 +11,8 @@ import pytest
 
 from cell.sweep import DEFAULT_RANGES, Range, draw, perturbed, run_sweep
 from cell.task import load_ranges
-from cell.sweep.sample import failure_kind, run_sample
-from cell.sweep.stats import associations, success_interval
+from cell.sweep.sample import run_sample
+from cell.sweep.stats import associations, failure_counts, success_interval
 from cell.task.files.errors import CellInputError
 from cell.task import load_layout
 from cell.sim.settings import plant_spec
@@ -71,12 +71,6 @@ def test_association_finds_the_parameter_failures_depend_on():
     top, *rest = associations(results)
     assert top.name == "a" and top.side == "low" and top.auc < 0.2 and top.p < 1e-6
     assert [a.name for a in rest] == ["b"] and rest[0].p > 1e-3  # c was pinned: not tested
-
-
-def test_failure_kinds_group_the_same_failure():
-    a = failure_kind("moved by the throw of #2: now 3390.3 mm, 109.41° and tilted 84.39° from its place (tolerance 5.0 mm)")
-    b = failure_kind("moved by the throw of #3: now 77.3 mm, 4.44° and tilted 1.97° from its place (tolerance 5.0 mm)")
-    assert a == b == "moved by the throw of #n: now …, … and tilted … from its place"
 
 
 def test_ranges_file_narrows_pins_and_names_its_errors(tmp_path):
@@ -158,4 +152,19 @@ def test_a_sample_that_raises_is_a_failed_sample_not_a_lost_sweep():
 
     got = run_sample(0, {}, 0, load_job(PAPER), compiled=None)
     assert got["success"] is False and got["reason"].startswith("error: AttributeError") and got["parts"] == []
-    assert math.isfinite(got["wall_time_s"])
+    assert got["failure"] == "error" and math.isfinite(got["wall_time_s"])
+
+
+def test_a_failed_sample_counts_by_the_kind_of_its_first_failure():
+    """The failure kind is the part outcome's typed failure, not its reason's words: a goal the compiler had no
+    throw for fails as ``no_throw`` (numbers and names stay in the reason)."""
+    from cell.task.compile.compiler import CompiledJob, GoalFailure, ThrowGoal
+    from cell.task.compile.job import load_job
+
+    nothing = ThrowGoal(order=1, part="block", resting_pose="flat", target="", rule="", x=math.nan, y=math.nan,
+                        phi=math.nan, ydot=None, windows=(), arm_windows=(), clearance=None, plan=None,
+                        reason="no nest takes it", failure=GoalFailure.UNASSIGNED)
+    got = run_sample(0, {}, 0, load_job(PAPER), CompiledJob("paper_throw", (nothing,), 0.0))
+    assert got["success"] is False and got["failure"] == "no_throw" and got["trials"] == 0
+    assert got["reason"] == "#1 block: no throw: no nest takes it"
+    assert failure_counts([got, {**got, "success": True}]) == {"no_throw": 1}

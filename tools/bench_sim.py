@@ -97,14 +97,14 @@ def _learn(goal, seed=0, trials=8, confirm=3, spec_change=None):
     with Plant(spec, body) as plant:
         thrower = SimThrower(plant, model, seed)
         run = learn(model, goal, thrower, planner, LearnOptions(max_trials=trials, confirm_trials=confirm))
-        sim = sum(r.wall_time_s for r in thrower.records)
+        sim = sum(t.record.wall_time_s for t in thrower.thrown)
     return run, time.perf_counter() - t0, planning[0], sim
 
 
 def _true_trials_to_tolerance(run):
-    from cell.learn import Tolerance
+    from cell.learn import TargetTolerance
 
-    on = [t.error_true is not None and t.error_true.within(Tolerance()) for t in run.trials]
+    on = [t.error_true is not None and t.error_true.within(TargetTolerance()) for t in run.trials]
     if not on or not on[-1]:
         return None
     k = len(on)

@@ -10,8 +10,8 @@
 ``cell sweep``, each with ``--json`` where it has one, and writes their exit
 codes, stdout and stderr, and every payload of the run logs (decoded by
 :mod:`cell.log.read`), to ``OUT_DIR/record.json``. ``compare`` prints every
-difference but wall-clock fields (``*_time_s``, ``timing_s``) and the log
-paths, and exits 1 when there is one.
+difference but wall-clock fields (``*_time_s``, ``timing_s``, the log's start
+time) and the paths of the two records, and exits 1 when there is one.
 """
 
 from __future__ import annotations
@@ -25,7 +25,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-WALL_CLOCK_KEYS = {"solve_time_s", "compile_time_s", "wall_time_s", "timing_s", "time_s_total"}
+WALL_CLOCK_KEYS = {"solve_time_s", "compile_time_s", "wall_time_s", "timing_s", "started_utc", "timing"}
+NOT_COMPARED = WALL_CLOCK_KEYS | {"args"}  # the command line names the record's own folder
 
 PAPER_GOAL = ["0", "0.4", "150", "0"]
 COMMANDS = {
@@ -108,7 +109,7 @@ def record(out: Path, repo: Path, only: str | None = None) -> None:
 
 def _strip(value):
     if isinstance(value, dict):
-        return {k: _strip(v) for k, v in value.items() if k not in WALL_CLOCK_KEYS}
+        return {k: _strip(v) for k, v in value.items() if k not in NOT_COMPARED}
     if isinstance(value, list):
         return [_strip(v) for v in value]
     return value

@@ -8,6 +8,7 @@ import math
 from ..limits import MAX_ARGUMENT, MAX_SEED
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a process Ctrl-C ended
 FILE_KINDS = ("part", "layout", "job", "ranges")  # = cell.task.validate.KINDS, without importing the schemas
 
 

@@ -5,9 +5,8 @@ from __future__ import annotations
 import json
 import sys
 
-from .common import EXIT_FAILED, EXIT_OK, seed
+from .common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, seed
 
-EXIT_INTERRUPTED = 130
 
 
 def add_parser(sub) -> None:

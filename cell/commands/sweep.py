@@ -6,9 +6,7 @@ import json
 import math
 import sys
 
-from .common import EXIT_FAILED, EXIT_OK, positive_int, seed
-
-EXIT_INTERRUPTED = 130
+from .common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, positive_int, seed
 
 
 def add_parser(sub) -> None:

@@ -38,9 +38,9 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ..learn import LearnOptions, Tolerance, learn
-    from ..run.sim_thrower import SimThrower
+    from ..learn import LearnOptions, TargetTolerance, learn
     from ..plan import plan
+    from ..run.sim_thrower import SimThrower
     from ..sim.plant import Plant
     from ..sim.settings import part_body, plant_spec
 
@@ -53,7 +53,7 @@ def run(args) -> int:
     with Plant(spec, body) as plant:
         thrower = SimThrower(plant, model, seed=args.seed)
         pos_mm, phi_deg_tol, ydot_tol = args.tolerance
-        options = LearnOptions(max_trials=args.trials, tolerance=Tolerance(pos_mm * 1e-3, math.radians(phi_deg_tol), ydot_tol))
+        options = LearnOptions(max_trials=args.trials, tolerance=TargetTolerance(pos_mm * 1e-3, math.radians(phi_deg_tol), ydot_tol))
         result = learn(model, goal, thrower, lambda m, z: plan(m, z, seed=args.seed), options)
     wall = time.perf_counter() - started
     if args.json:
@@ -67,7 +67,7 @@ def run(args) -> int:
 
 def run_to_dict(result, spec, wall_time_s: float) -> dict:
     """The learning run as the JSON object of `cell throw --json` (SI units, radians)."""
-    from ..learn.report import error_dict, state_dict  # here: importing the learner costs a second at startup
+    from ..learn import error_dict, state_dict  # here: importing the learner costs a second at startup
     trials = []
     for t in result.trials:
         obs = t.observation

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from cell.plan import PlanResult, Planner
+from cell.plan import Planner, PlanResult
 from cell.plan.planner import timed_out_result
 
 FAULT_KINDS = ("raise", "timeout")

@@ -33,23 +33,25 @@ will do.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
+from enum import Enum
 from types import MappingProxyType
 from typing import Protocol
 
 import numpy as np
 
 from cell.model import ThrowModel, wrap_angle
-from cell.plan import PlanResult, Planner, plan
-from cell.plan.planner import error_result, raised, timed_out
+from cell.plan import Planner, PlanResult, plan
+from cell.plan.planner import error_result
+from cell.plan.result import PlanFailure
 
-from .issues import (DIVERGED, NO_MEASUREMENT, PLAN_FAILED, PLANNER_ERROR, PLANNER_TIMEOUT, VIRTUAL_GOAL_UNREACHABLE,
-                     Issue)
+from .issues import DIVERGED, NO_MEASUREMENT, PLAN_FAILED, PLANNER_ERROR, PLANNER_TIMEOUT, VIRTUAL_GOAL_UNREACHABLE, Issue
 
 
 @dataclass(frozen=True)
-class Tolerance:
+class TargetTolerance:
     """When a throw counts as on target: the paper's 2.5 mm, 0.1° and 0.01 m/s by default."""
 
     position_m: float = 2.5e-3
@@ -81,12 +83,26 @@ class GoalError:
     def ydot_mps(self) -> float:
         return float(abs(self.vector[3]))
 
-    def ratio(self, tol: Tolerance) -> float:
+    def ratio(self, tol: TargetTolerance) -> float:
         """The largest of the three norms over its tolerance (≤ 1: on target)."""
         return max(self.position_m / tol.position_m, self.phi_rad / tol.phi_rad, self.ydot_mps / tol.ydot_mps)
 
-    def within(self, tol: Tolerance) -> bool:
+    def within(self, tol: TargetTolerance) -> bool:
         return self.ratio(tol) <= 1.0
+
+
+def error_dict(e: GoalError | None) -> dict | None:
+    """A goal error as JSON: {"position_mm", "phi_deg", "ydot_mps"} (the paper's Fig. 7 units); None for none."""
+    if e is None:
+        return None
+    return {"position_mm": e.position_m * 1e3, "phi_deg": math.degrees(e.phi_rad), "ydot_mps": e.ydot_mps}
+
+
+def state_dict(z) -> dict | None:
+    """z = (x, y, φ, ẏ) as JSON: {"x", "y", "phi", "ydot"} (SI, radians); None when missing or not finite."""
+    if z is None or not np.all(np.isfinite(z)):
+        return None
+    return {"x": float(z[0]), "y": float(z[1]), "phi": float(z[2]), "ydot": float(z[3])}
 
 
 @dataclass(frozen=True, eq=False)
@@ -134,7 +150,7 @@ class LearnOptions:
     """
 
     gain: tuple[float, float, float, float] = (1.0, 1.0, 1.0, 1.0)
-    tolerance: Tolerance = Tolerance()
+    tolerance: TargetTolerance = TargetTolerance()
     max_trials: int = 10
     confirm_trials: int = 1
     backtracks: int = 3
@@ -169,6 +185,16 @@ class Trial:
         return self.error_measured is not None and self.observation.grasp == "held"
 
 
+class StopReason(str, Enum):
+    """Why learning stopped, as data (the run's ``reason`` says it in words)."""
+
+    ON_TARGET = "on_target"  # on target, and confirmed
+    CANNOT_PLAN = "cannot_plan"  # the goal, or a virtual goal even after halving the step, has no plan
+    NO_MEASUREMENT = "no_measurement"  # the camera could not measure a throw
+    DIVERGED = "diverged"  # the error grew trial after trial
+    MAX_TRIALS = "max_trials"  # not on target within the trials allowed
+
+
 @dataclass(frozen=True, eq=False)
 class LearningRun:
     """All trials of learning one goal, and how it ended.
@@ -179,19 +205,23 @@ class LearningRun:
 
     goal: np.ndarray
     trials: tuple[Trial, ...]
-    converged: bool
+    stop: StopReason
     trials_to_tolerance: int | None
     reason: str
     options: LearnOptions
 
     @property
-    def issues(self) -> list[tuple[int, Issue]]:
-        """Every issue of every trial, as (trial index, issue), in order."""
-        return [(t.index, i) for t in self.trials for i in t.issues]
+    def converged(self) -> bool:
+        return self.stop is StopReason.ON_TARGET
 
     @property
     def diverged(self) -> bool:
-        return self.reason.startswith(f"{DIVERGED}:")
+        return self.stop is StopReason.DIVERGED
+
+    @property
+    def issues(self) -> list[tuple[int, Issue]]:
+        """Every issue of every trial, as (trial index, issue), in order."""
+        return [(t.index, i) for t in self.trials for i in t.issues]
 
 
 def learn(
@@ -202,79 +232,109 @@ def learn(
     options: LearnOptions = LearnOptions(),
 ) -> LearningRun:
     """Learn to throw ``model``'s part to ``goal`` z_d = (x, y, φ, ẏ) [m, m, rad, m/s]."""
-    goal = np.asarray(goal, float)
-    planner = planner or (lambda m, z: plan(m, z))
-    tol = options.tolerance
-    gain = np.asarray(options.gain, float)
-    virtual = goal.copy()
-    trials: list[Trial] = []
-    on_target_since: int | None = None
-    previous_ratio = np.inf
-    best_ratio, best_trial = np.inf, 0
-    growth = 0  # trials in a row after which the measured error grew
-    step = np.zeros(4)
-    for j in range(1, options.max_trials + 1):
-        result = _plan(planner, model, virtual)
-        note = "confirming" if on_target_since is not None else ""
-        issues: list[Issue] = []
-        halvings = 0
-        while not result.feasible and not _broken(result) and j > 1 and halvings < options.backtracks and np.any(step):
-            step = step / 2
-            virtual = virtual - step
-            halvings += 1
-            result = _plan(planner, model, virtual)
-        if halvings:
-            note = f"step halved {halvings}× (the virtual goal was out of reach)"
-            issues.append(Issue(VIRTUAL_GOAL_UNREACHABLE, note if result.feasible else f"{note}, and still is"))
+    return _Learner(model, np.asarray(goal, float), thrower, planner or (lambda m, z: plan(m, z)), options).run()
+
+
+class _Learner:
+    """One learning run, trial by trial: plan the virtual goal, throw, measure, judge, step (eq 27)."""
+
+    def __init__(self, model: ThrowModel, goal: np.ndarray, thrower: Thrower, planner: Planner, options: LearnOptions):
+        self.model, self.goal, self.thrower, self.planner, self.options = model, goal, thrower, planner, options
+        self.gain = np.asarray(options.gain, float)
+        self.virtual = goal.copy()
+        self.step = np.zeros(4)
+        self.trials: list[Trial] = []
+        self.on_target_since: int | None = None
+        self.previous_ratio = np.inf
+        self.best_ratio, self.best_trial = np.inf, 0
+        self.growth = 0  # trials in a row after which the measured error grew
+
+    def run(self) -> LearningRun:
+        for j in range(1, self.options.max_trials + 1):
+            ended = self.trial(j)
+            if ended is not None:
+                return ended
+        reason = f"not on target after {self.options.max_trials} trials"
+        lost = [t.index for t in self.trials if t.error_measured is not None and not t.clean]
+        if lost:
+            reason += f" (the grasp was lost in trial{'s' if len(lost) > 1 else ''} {', '.join(map(str, lost))})"
+        return self.end(StopReason.MAX_TRIALS, reason)
+
+    def trial(self, j: int) -> LearningRun | None:
+        """Trial ``j``: the run if it ends here, else None (and the virtual goal moved for the next)."""
+        result, note, issues = self.plan_virtual_goal(j)
         if not result.feasible:
             issues.append(Issue(_plan_issue(result), result.reason or result.status.value))
-            trials.append(Trial(j, virtual.copy(), result, None, None, None, _join(note if halvings else "", "plan failed"),
-                                tuple(issues)))
+            self.trials.append(Trial(j, self.virtual.copy(), result, None, None, None, _join(note, "plan failed"), tuple(issues)))
             where = "the goal" if j == 1 else "the virtual goal"
-            return _end(goal, trials, False, None, f"cannot plan {where}: {result.reason}", options)
-        obs = thrower(result, j)
+            return self.end(StopReason.CANNOT_PLAN, f"cannot plan {where}: {result.reason}")
+        note = note or ("confirming" if self.on_target_since is not None else "")
+        obs = self.thrower(result, j)
         issues.extend(obs.issues)
-        e_true = None if obs.true is None or not np.all(np.isfinite(obs.true)) else GoalError.between(goal, obs.true)
+        e_true = None if obs.true is None or not np.all(np.isfinite(obs.true)) else GoalError.between(self.goal, obs.true)
         if not obs.ok:
             issues.append(Issue(NO_MEASUREMENT, obs.reason))
-            trials.append(Trial(j, virtual.copy(), result, obs, None, e_true, note, tuple(issues)))
-            return _end(goal, trials, False, None, f"trial {j}: no measurement ({obs.reason})", options)
-        e = GoalError.between(goal, obs.measured)
-        ratio = e.ratio(tol)
-        held = obs.grasp == "held"
-        lost = "" if held else f"grasp lost before release ({obs.grasp}): measured, not counted as on target"
-        if ratio <= 1.0 and held:
-            on_target_since = on_target_since or j
-            growth = 0
-            trials.append(Trial(j, virtual.copy(), result, obs, e, e_true, note or "on target", tuple(issues)))
-            if j - on_target_since >= options.confirm_trials:
-                return _end(goal, trials, True, on_target_since, "on target", options)
-        else:
-            if on_target_since is not None:
-                note = "left the target; learning again"
-            on_target_since = None
-            grew = ratio > previous_ratio and j > 1
-            growth = growth + 1 if grew else 0
-            if grew:
-                gain = np.maximum(gain / 2, np.asarray(options.gain) / 16)
-                note = _join(note, "error grew: gain halved")
-            trials.append(Trial(j, virtual.copy(), result, obs, e, e_true, _join(note, lost), tuple(issues)))
-            if growth >= options.diverge_after and ratio >= options.diverge_factor * best_ratio:
-                detail = (f"the measured error grew on {growth} trials in a row, to {ratio:.1f}× the tolerance "
-                          f"(best {best_ratio:.1f}× at trial {best_trial})")
-                trials[-1] = replace(trials[-1], issues=trials[-1].issues + (Issue(DIVERGED, detail),))
-                return _end(goal, trials, False, None, f"{DIVERGED}: {detail}", options)
-        previous_ratio = ratio
-        if ratio < best_ratio:
-            best_ratio, best_trial = ratio, j
+            self.trials.append(Trial(j, self.virtual.copy(), result, obs, None, e_true, note, tuple(issues)))
+            return self.end(StopReason.NO_MEASUREMENT, f"trial {j}: no measurement ({obs.reason})")
+        e = GoalError.between(self.goal, obs.measured)
+        ratio = e.ratio(self.options.tolerance)
+        trial = Trial(j, self.virtual.copy(), result, obs, e, e_true, note, tuple(issues))
+        ended = self.on_target(trial) if ratio <= 1.0 and obs.grasp == "held" else self.off_target(trial, ratio)
+        if ended is not None:
+            return ended
+        self.previous_ratio = ratio
+        if ratio < self.best_ratio:
+            self.best_ratio, self.best_trial = ratio, j
         # eq (27), also while confirming: each confirmation throw refines the goal a little more
-        step = gain * e.vector
-        virtual = virtual + step
-    reason = f"not on target after {options.max_trials} trials"
-    lost = [t.index for t in trials if t.error_measured is not None and not t.clean]
-    if lost:
-        reason += f" (the grasp was lost in trial{'s' if len(lost) > 1 else ''} {', '.join(map(str, lost))})"
-    return _end(goal, trials, False, None, reason, options)
+        self.step = self.gain * e.vector
+        self.virtual = self.virtual + self.step
+        return None
+
+    def plan_virtual_goal(self, j: int) -> tuple[PlanResult, str, list[Issue]]:
+        """The plan of the virtual goal; a step whose virtual goal the planner cannot reach is halved (up to
+        ``backtracks`` times; not for a planner that broke, nor on the first trial). (plan, note, issues)."""
+        result = _plan(self.planner, self.model, self.virtual)
+        halvings = 0
+        while (not result.feasible and not _broke(result) and j > 1 and halvings < self.options.backtracks
+               and np.any(self.step)):
+            self.step = self.step / 2
+            self.virtual = self.virtual - self.step
+            halvings += 1
+            result = _plan(self.planner, self.model, self.virtual)
+        if not halvings:
+            return result, "", []
+        note = f"step halved {halvings}× (the virtual goal was out of reach)"
+        return result, note, [Issue(VIRTUAL_GOAL_UNREACHABLE, note if result.feasible else f"{note}, and still is")]
+
+    def on_target(self, trial: Trial) -> LearningRun | None:
+        self.on_target_since = self.on_target_since or trial.index
+        self.growth = 0
+        self.trials.append(replace(trial, note=trial.note or "on target"))
+        if trial.index - self.on_target_since >= self.options.confirm_trials:
+            return self.end(StopReason.ON_TARGET, "on target", since=self.on_target_since)
+        return None
+
+    def off_target(self, trial: Trial, ratio: float) -> LearningRun | None:
+        """Off target (or on it with the grasp lost): the gain halves when the error grew; a stop when it diverged."""
+        note = "left the target; learning again" if self.on_target_since is not None else trial.note
+        self.on_target_since = None
+        grew = ratio > self.previous_ratio and trial.index > 1
+        self.growth = self.growth + 1 if grew else 0
+        if grew:
+            self.gain = np.maximum(self.gain / 2, np.asarray(self.options.gain) / 16)
+            note = _join(note, "error grew: gain halved")
+        grasp = trial.observation.grasp
+        lost = "" if grasp == "held" else f"grasp lost before release ({grasp}): measured, not counted as on target"
+        self.trials.append(replace(trial, note=_join(note, lost)))
+        if self.growth >= self.options.diverge_after and ratio >= self.options.diverge_factor * self.best_ratio:
+            detail = (f"the measured error grew on {self.growth} trials in a row, to {ratio:.1f}× the tolerance "
+                      f"(best {self.best_ratio:.1f}× at trial {self.best_trial})")
+            self.trials[-1] = replace(self.trials[-1], issues=self.trials[-1].issues + (Issue(DIVERGED, detail),))
+            return self.end(StopReason.DIVERGED, f"{DIVERGED}: {detail}")
+        return None
+
+    def end(self, stop: StopReason, reason: str, since: int | None = None) -> LearningRun:
+        return LearningRun(self.goal, tuple(self.trials), stop, since, reason, self.options)
 
 
 def _plan(planner: Planner, model: ThrowModel, z: np.ndarray) -> PlanResult:
@@ -285,18 +345,14 @@ def _plan(planner: Planner, model: ThrowModel, z: np.ndarray) -> PlanResult:
         return error_result(z, err)
 
 
-def _broken(result: PlanResult) -> bool:
+def _broke(result: PlanResult) -> bool:
     """The planner failed in itself (raised, out of time): a smaller step would not help."""
-    return raised(result) or timed_out(result)
+    return result.failure is not None and result.failure.planner_broke
 
 
 def _plan_issue(result: PlanResult) -> str:
-    return PLANNER_ERROR if raised(result) else PLANNER_TIMEOUT if timed_out(result) else PLAN_FAILED
+    return {PlanFailure.RAISED: PLANNER_ERROR, PlanFailure.TIME_LIMIT: PLANNER_TIMEOUT}.get(result.failure, PLAN_FAILED)
 
 
 def _join(*parts: str) -> str:
     return "; ".join(p for p in parts if p)
-
-
-def _end(goal, trials, converged, since, reason, options) -> LearningRun:
-    return LearningRun(goal, tuple(trials), converged, since if converged else None, reason, options)

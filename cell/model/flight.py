@@ -17,6 +17,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 
+from .bisection import bisect_edge
 from .tolerances import TOL
 
 TWO_PI = 2.0 * np.pi
@@ -264,13 +265,7 @@ def flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int 
 
 def _edge(t_out, t_in, branch, goal, d, gravity, iterations=60):
     """The flight time nearest ``t_out`` at which ``branch`` is still valid (bisection)."""
-    for _ in range(iterations):
-        mid = 0.5 * (t_out + t_in)
-        if _branch_at(mid, branch, goal, d, gravity) is not None:
-            t_in = mid
-        else:
-            t_out = mid
-    return t_in
+    return bisect_edge(lambda t: _branch_at(t, branch, goal, d, gravity) is not None, t_out, t_in, steps=iterations)[0]
 
 
 def _root(t_root, branch, goal, d, gravity, box):

@@ -41,12 +41,6 @@ def world_to_plane(p) -> np.ndarray:
     return np.stack([p[..., 0], p[..., 2]], axis=-1)
 
 
-def spin_to_world(omega) -> np.ndarray:
-    """A CCW planar angular velocity (...,) [rad/s] → world angular velocity (..., 3)."""
-    omega = np.asarray(omega, float)
-    return omega[..., None] * PLANE_NORMAL_W
-
-
 def spin_from_world(omega_W) -> np.ndarray:
     """World angular velocity (..., 3) → CCW planar angular velocity (...,), its −y component."""
     return -np.asarray(omega_W, float)[..., 1]
@@ -128,8 +122,3 @@ def arm_to_plane(theta: float, p_A) -> np.ndarray:
     c, s = np.cos(theta), np.sin(theta)
     p_A = np.asarray(p_A, float)
     return np.stack([c * p_A[..., 0] - s * p_A[..., 1], s * p_A[..., 0] + c * p_A[..., 1]], axis=-1)
-
-
-def plane_to_arm(theta: float, p) -> np.ndarray:
-    """Paper-plane coordinates (..., 2) → arm-frame (u, v) (..., 2) at joint angle θ."""
-    return arm_to_plane(-theta, p)

@@ -7,7 +7,7 @@ from .convex import ConvexOptions, plan_convex
 from .nlp import NLPOptions, OBJECTIVES, ThrowNLP
 from .phase_plane import PhasePlaneOptions, reset_caches
 from .windows import YdotWindows, ydot_windows
-from .result import ConstraintReport, PlanResult, PlanStatus, Release, Samples, SolverStats, StartRecord, Trajectory
+from .result import ConstraintReport, PlanFailure, PlanResult, PlanStatus, Release, Samples, SolverStats, StartRecord, Trajectory
 from .planner import DEFAULT_METHOD, METHODS, Planner, plan
 from .sqp import SQPOptions, plan_sqp
 from .verify import Verification, verify
@@ -23,6 +23,7 @@ __all__ = [
     "OBJECTIVES",
     "ThrowNLP",
     "ConstraintReport",
+    "PlanFailure",
     "PlanResult",
     "PlanStatus",
     "Release",

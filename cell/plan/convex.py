@@ -30,11 +30,11 @@ from .certificate import release_bound
 from .nlp import NLPOptions, ThrowNLP
 from .phase_plane import PhasePlaneOptions, PhasePlaneSolution, solve_phase_plane
 from .reasons import unreachable_reason
-from .result import Optimality, PlanResult, PlanStatus, SolverStats, StartRecord, StartSearch, display
+from .result import Optimality, PlanFailure, PlanResult, PlanStatus, SolverStats, StartRecord, StartSearch, display
 from .sqp import SQPOptions, plan_result, release_reproduces_goal, solve_from
 
 MIN_SWEEP = 0.02  # rad: the shortest motion from θ_0 to θ_t the search considers
-TIME_LIMIT_REASON = "planning time limit"  # how every timed-out plan's reason begins
+TIME_LIMIT_REASON = "planning time limit"  # how every timed-out plan's reason begins (its failure: TIME_LIMIT)
 
 
 class PlanTimeout(Exception):
@@ -66,12 +66,12 @@ def timed_out_result(goal, limit_s: float, elapsed_s: float = 0.0, method: str =
     """The plan of a goal whose budget of ``limit_s`` ran out (its reason holds the limit, never the time taken)."""
     return PlanResult(PlanStatus.SOLVER_FAILED, method, "maxmin", float("nan"), np.asarray(goal, float),
                       reason=f"{TIME_LIMIT_REASON} of {limit_s:g} s reached before a plan was found",
-                      stats=SolverStats("clarabel", solve_time_s=elapsed_s))
+                      stats=SolverStats("clarabel", solve_time_s=elapsed_s), failure=PlanFailure.TIME_LIMIT)
 
 
 def timed_out(result: PlanResult) -> bool:
     """Whether ``result`` is a plan that ran out of its time budget."""
-    return result.status is PlanStatus.SOLVER_FAILED and (result.reason or "").startswith(TIME_LIMIT_REASON)
+    return result.failure is PlanFailure.TIME_LIMIT
 
 
 @dataclass(frozen=True)
@@ -292,7 +292,7 @@ def _plan_convex(model: ThrowModel, goal: np.ndarray, options: ConvexOptions, de
     if not usable:
         return PlanResult(
             PlanStatus.INFEASIBLE, "convex", "maxmin", float("nan"), goal, reason=unreachable_reason(roots, model),
-            stats=SolverStats("clarabel", solve_time_s=time.perf_counter() - t_start),
+            stats=SolverStats("clarabel", solve_time_s=time.perf_counter() - t_start), failure=PlanFailure.OUT_OF_REACH,
         )
     best = None
     records = []
@@ -312,6 +312,7 @@ def _plan_convex(model: ThrowModel, goal: np.ndarray, options: ConvexOptions, de
             PlanStatus.INFEASIBLE if pp.ok else PlanStatus.SOLVER_FAILED, "convex", "maxmin", float("nan"), goal,
             reason=reason, stats=SolverStats("clarabel", starts=solves, solve_time_s=time.perf_counter() - t_start),
             certificate=Optimality(cert.upper_bound, float("nan")), start_search=start_search,
+            failure=PlanFailure.NO_FEASIBLE_MOTION if pp.ok else PlanFailure.NOT_SOLVED,
         )
     t0 = time.perf_counter()
     sol, feasible = None, False
@@ -338,7 +339,7 @@ def _plan_convex(model: ThrowModel, goal: np.ndarray, options: ConvexOptions, de
     return plan_result(
         status, model, goal, "maxmin", sol, stats, reason, method="convex",
         certificate=Optimality(cert.upper_bound, max(cert.upper_bound - smallest, 0.0)),
-        start_search=start_search,
+        start_search=start_search, failure=None if feasible else PlanFailure.SPLINE_VIOLATES,
     )
 
 

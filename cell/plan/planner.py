@@ -9,12 +9,12 @@ import numpy as np
 
 from ..model import ThrowModel
 from .convex import ConvexOptions, plan_convex, timed_out, timed_out_result
-from .result import PlanResult, PlanStatus
+from .result import PlanFailure, PlanResult, PlanStatus
 from .sqp import SQPOptions, plan_sqp
 
 METHODS = ("convex", "sqp")
 DEFAULT_METHOD = "convex"  # tools/bench_plan.py: the optimum of 64 SQP starts, ~50× faster
-ERROR_REASON = "the planner raised"  # how the reason of a plan whose planner raised begins
+ERROR_REASON = "the planner raised"  # how the reason of a plan whose planner raised begins (its failure: RAISED)
 
 __all__ = ["DEFAULT_METHOD", "METHODS", "Planner", "error_result", "plan", "raised", "timed_out", "timed_out_result"]
 
@@ -46,9 +46,9 @@ def plan(model: ThrowModel, goal, method: str = DEFAULT_METHOD, seed: int = 0, t
 def error_result(goal, err: BaseException, method: str = "unknown") -> PlanResult:
     """The plan of a goal whose planner raised ``err``."""
     return PlanResult(PlanStatus.SOLVER_FAILED, method, "none", float("nan"), np.asarray(goal, float),
-                      reason=f"{ERROR_REASON} {type(err).__name__}: {err}")
+                      reason=f"{ERROR_REASON} {type(err).__name__}: {err}", failure=PlanFailure.RAISED)
 
 
 def raised(result: PlanResult) -> bool:
     """Whether ``result`` stands for a planner that raised."""
-    return result.status is PlanStatus.SOLVER_FAILED and (result.reason or "").startswith(ERROR_REASON)
+    return result.failure is PlanFailure.RAISED

@@ -14,9 +14,32 @@ from ..model import bspline
 
 
 class PlanStatus(str, Enum):
+    """What a plan's JSON says of it: a feasible optimum, no feasible plan, or a planner that failed in itself."""
+
     OPTIMAL = "optimal"
     INFEASIBLE = "infeasible"
     SOLVER_FAILED = "solver_failed"
+
+
+class PlanFailure(str, Enum):
+    """Why a plan is not feasible, as data (its reason says it in words, with the numbers); its status follows."""
+
+    OUT_OF_REACH = "out_of_reach"  # no ballistic flight within the arm's box reaches the goal
+    NO_FEASIBLE_MOTION = "no_feasible_motion"  # flights reach it, but no motion keeps every constraint
+    SPLINE_VIOLATES = "spline_violates"  # the B-spline fitted to the phase-plane optimum breaks a constraint
+    NOT_SOLVED = "not_solved"  # the numerical solver did not converge
+    RAISED = "raised"  # the planner raised an exception
+    TIME_LIMIT = "time_limit"  # the planner's wall-clock budget ran out
+
+    @property
+    def status(self) -> PlanStatus:
+        infeasible = (PlanFailure.OUT_OF_REACH, PlanFailure.NO_FEASIBLE_MOTION, PlanFailure.SPLINE_VIOLATES)
+        return PlanStatus.INFEASIBLE if self in infeasible else PlanStatus.SOLVER_FAILED
+
+    @property
+    def planner_broke(self) -> bool:
+        """The planner failed in itself (raised, out of time): another goal would not help."""
+        return self in (PlanFailure.RAISED, PlanFailure.TIME_LIMIT)
 
 
 @dataclass(frozen=True)
@@ -159,6 +182,12 @@ class PlanResult:
     stats: SolverStats = field(default_factory=lambda: SolverStats(solver="none"))
     certificate: Optimality | None = None
     start_search: StartSearch | None = None
+    failure: PlanFailure | None = None  # why it is not feasible (None exactly when it is)
+
+    def __post_init__(self) -> None:
+        if (self.failure is None) != (self.status is PlanStatus.OPTIMAL) or (
+                self.failure is not None and self.failure.status is not self.status):
+            raise ValueError(f"a {self.status.value} plan cannot fail by {self.failure}")
 
     @property
     def feasible(self) -> bool:

@@ -21,7 +21,7 @@ from scipy.optimize import minimize
 from ..model import GROUPS, ThrowModel, bspline
 from ..model.flight import goal_residual
 from .nlp import NLPOptions, ThrowNLP
-from .result import PlanResult, PlanStatus, Release, SolverStats, StartRecord, Trajectory
+from .result import PlanFailure, PlanResult, PlanStatus, Release, SolverStats, StartRecord, Trajectory
 from .reasons import unreachable_reason
 from .verify import DENSE_PER_SEGMENT, Verification, verify
 
@@ -134,6 +134,7 @@ def plan_sqp(model: ThrowModel, goal, options: SQPOptions = SQPOptions()) -> Pla
             goal,
             reason=unreachable_reason(roots, model),
             stats=SolverStats("scipy-slsqp", solve_time_s=time.perf_counter() - t_start),
+            failure=PlanFailure.OUT_OF_REACH,
         )
     rng = np.random.default_rng(options.seed)
     records: list[StartRecord] = []
@@ -170,11 +171,12 @@ def plan_sqp(model: ThrowModel, goal, options: SQPOptions = SQPOptions()) -> Pla
     if least_bad is None:
         return PlanResult(
             PlanStatus.SOLVER_FAILED, "sqp", objective_name, float("nan"), goal,
-            reason=f"SLSQP did not converge from any of {len(records)} starts", stats=stats,
+            reason=f"SLSQP did not converge from any of {len(records)} starts", stats=stats, failure=PlanFailure.NOT_SOLVED,
         )
     worst = min(least_bad.check.reports, key=lambda r: r.normalised)
     reason = f"no motion keeps every constraint: best of {len(records)} starts has {worst.describe()}"
-    return plan_result(PlanStatus.INFEASIBLE, model, goal, objective_name, least_bad, stats, reason)
+    return plan_result(PlanStatus.INFEASIBLE, model, goal, objective_name, least_bad, stats, reason,
+                       failure=PlanFailure.NO_FEASIBLE_MOTION)
 
 
 def release_reproduces_goal(model, goal, u, sol: SQPSolution) -> bool:

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..model import ThrowModel, throw_constraints
+from ..model.bisection import bisect_edge
 from .certificate import release_bound
 from .convex import ConvexOptions, best_motion, search_start_angle
 
@@ -101,10 +102,4 @@ def ydot_windows(
 
 def _edge(model, x, y, phi, v_out, v_in, tol, options) -> float:
     """Bisect between an infeasible and a feasible ẏ; returns the feasible end."""
-    while abs(v_in - v_out) > tol:
-        mid = 0.5 * (v_in + v_out)
-        if feasible_at(model, x, y, phi, mid, options):
-            v_in = mid
-        else:
-            v_out = mid
-    return v_in
+    return bisect_edge(lambda v: feasible_at(model, x, y, phi, v, options), v_out, v_in, tol)[0]

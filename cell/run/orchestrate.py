@@ -31,23 +31,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from cell.learn import LearnOptions, learn
+from cell.json_numbers import finite_or_none
+from cell.learn import LearnOptions, error_dict, learn, state_dict
 from cell.learn.faults import PlannerFault, with_faults
 from cell.learn.issues import GRASP_LOST, PLANNER_ERROR, PLANNER_TIMEOUT
-from cell.learn.report import error_dict, state_dict
-from cell.run.sim_thrower import RECORD_MARGIN_S, SimThrower, command_from_plan
-from cell.plan.convex import TIME_LIMIT_REASON
-from cell.plan.planner import ERROR_REASON
+from cell.plan import PlanFailure
 from cell.plan.planner import plan as plan_goal
 from cell.sim.cell_world import CellContents, cell_plant
 from cell.sim.landing import run_production
-from cell.task.compile.compiler import CompiledJob, ThrowGoal
 from cell.sim.settings import part_body, plant_spec
-from cell.task import throw_model
+from cell.task.compile.compiler import CompiledJob, ThrowGoal
+from cell.task.files.nominal import throw_model
+from cell.task.files.units import MM, MS
 
 from . import scene3d
-from .result import PartOutcome
-from .verdict import Tolerance, judge
+from .result import PartFailure, PartOutcome
+from .sim_thrower import SimThrower, command_from_plan
+from .verdict import LandingTolerance, judge
 
 IDEAL_SETTLE_S = 0.1  # an ideal capture holds the part at first touch: a short look after the flight is enough
 
@@ -73,7 +73,7 @@ MISS_FACTOR = 3.0  # a learning that did not converge throws its best trial only
 
 
 @dataclass(eq=False)
-class Placement:
+class PlacedPart:
     """A part in the cell after its throw: where it should be, where it is."""
 
     order: int
@@ -83,6 +83,25 @@ class Placement:
     goal: scene3d.WorldPose  # its compiled goal pose
     expected: scene3d.WorldPose  # where it counts as placed
     pose: scene3d.WorldPose  # where it is
+
+
+@dataclass(frozen=True, eq=False)
+class _Throw:
+    """What one goal's learning and production throw share: the goal, its part and model, the plant, the target."""
+
+    goal: ThrowGoal
+    part: object  # PartSpec
+    body: object  # the plant's PartBody
+    model: object  # the nominal ThrowModel
+    plant: object  # the cell's Plant, as it is at this goal's turn
+    base: dict  # the outcome's order, part, target and capture
+    targets: frozenset  # the plant bodies it lands on
+    target_nominal: scene3d.WorldPose | None  # a mate's target, where it was meant to be
+
+    @property
+    def z_goal(self) -> np.ndarray:
+        g = self.goal
+        return np.array([g.x, g.y, g.phi, g.ydot])
 
 
 class JobRun:
@@ -95,15 +114,15 @@ class JobRun:
         layout = job.layout.data
         self.capture = layout.capture
         land = layout.landing
-        self.tol = Tolerance(land.position_tolerance_mm * 1e-3, math.radians(land.angle_tolerance_deg),
-                             math.radians(land.tilt_tolerance_deg), land.rest_speed_mm_s * 1e-3)
-        self.settle = land.settle_ms * 1e-3 if self.capture == "physics" else IDEAL_SETTLE_S
+        self.tol = LandingTolerance(land.position_tolerance_mm * MM, math.radians(land.angle_tolerance_deg),
+                                    math.radians(land.tilt_tolerance_deg), land.rest_speed_mm_s * MM)
+        self.settle = land.settle_ms * MS if self.capture == "physics" else IDEAL_SETTLE_S
         self.spec = spec if spec is not None else plant_spec(job.layout)
         self.statics = scene3d.static_bodies(job.scene)
         self.fixtures = [(f.name, f.part, scene3d.placed_pose(f)) for f in job.scene.fixtures]
         self.contact = dict(friction=land.friction, restitution=land.restitution, damping=land.damping_Ns_per_m,
                             stiffness=None if land.stiffness_N_per_mm is None else land.stiffness_N_per_mm * 1e3)
-        self.placed: list[Placement] = []
+        self.placed: list[PlacedPart] = []
         self.outcomes: dict[int, PartOutcome] = {}
         self.wall_plan = 0.0
         self.wall_sim = 0.0
@@ -153,48 +172,53 @@ class JobRun:
         return with_faults(planner, self.options.planner_faults, goal.order)
 
     def throw_goal(self, goal: ThrowGoal) -> PartOutcome:
-        log = self.logger
+        """Learn the goal in the cell as it is now, throw it for real, judge where it lands."""
         target_name, targets, target_nominal = self.target_of(goal) if goal.target else ("", frozenset(), None)
         base = dict(order=goal.order, part=goal.part, target=target_name, capture=self.capture)
-        log.event("info", "throw", f"#{goal.order} {goal.part} → {target_name or 'no target'}: start")
+        self.logger.event("info", "throw", f"#{goal.order} {goal.part} → {target_name or 'no target'}: start")
         if not goal.feasible:
-            log.event("error", "verdict", f"#{goal.order} {goal.part}: no throw ({goal.reason})")
-            faults = _compile_faults(goal.reason)
-            return PartOutcome(**base, success=False, trials=0, reason=f"no throw: {goal.reason}",
-                               details={"faults": faults}, faults=tuple(faults))
+            faults = _compile_faults(goal)
+            return self._refused(base, PartFailure.NO_THROW, f"no throw: {goal.reason}", f"no throw ({goal.reason})",
+                                 details={"faults": faults}, faults=tuple(faults))
         if self.job.data.sort is None and target_nominal is None:
             why = f"its target {target_name} was not placed"
-            log.event("error", "verdict", f"#{goal.order} {goal.part}: {why}")
-            return PartOutcome(**base, success=False, trials=0, reason=why)
+            return self._refused(base, PartFailure.TARGET_NOT_PLACED, why, why)
         part = self.job.parts[goal.part]
         model = throw_model(self.job.layout, part, goal.resting_pose)
         body = part_body(part, goal.resting_pose)
-        z_goal = np.array([goal.x, goal.y, goal.phi, goal.ydot])
         plant = cell_plant(self.spec, body, self.contents(dynamic=False))
+        throw = _Throw(goal, part, body, model, plant, base, targets, target_nominal)
         try:
             thrower = SimThrower(plant, model, seed=self.options.seed * 100003 + goal.order)
-            run = learn(model, z_goal, thrower, self._planner(goal), LearnOptions(max_trials=self.options.max_trials))
-            self._log_trials(goal, part, body, model, plant, thrower, run)
-            faults = _learning_faults(run)
-            best = _production_trial(run)
-            if best is None:
-                log.event("error", "verdict", f"#{goal.order} {goal.part}: nothing to throw ({run.reason})")
-                return PartOutcome(**base, success=False, trials=len(run.trials), reason=f"learning failed: {run.reason}",
-                                   details={"learning": run.reason, "learned": False, "faults": faults,
-                                            "camera": _camera_totals(run)}, faults=tuple(faults))
-            if not run.converged:
-                wild = self._wild(best)
-                if wild is not None:  # it would miss its nest: do not throw it into the parts already placed
-                    why = f"not thrown: learning did not converge ({run.reason}); {wild}"
-                    log.event("error", "verdict", f"#{goal.order} {goal.part}: {why}")
-                    return PartOutcome(**base, success=False, trials=len(run.trials), reason=why,
-                                       details={"learning": run.reason, "learned": False, "faults": faults,
-                                                "camera": _camera_totals(run)}, faults=tuple(faults))
-                log.event("warning", "learning", f"#{goal.order} {goal.part}: {run.reason}; throwing trial {best.index}'s plan"
-                                                 + ("" if best.clean else " (its grasp was lost: no trial kept it)"))
-            return self._production(goal, part, body, model, plant, best, run, base, targets, target_nominal, faults)
+            run = learn(model, throw.z_goal, thrower, self._planner(goal), LearnOptions(max_trials=self.options.max_trials))
+            self._log_trials(throw, thrower, run)
+            return self._after_learning(throw, run)
         finally:
             plant.close()
+
+    def _refused(self, base: dict, failure: PartFailure, reason: str, said: str, trials: int = 0, **extra) -> PartOutcome:
+        """The outcome of a part that is not thrown into the cell (``said``: what /events says of it)."""
+        self.logger.event("error", "verdict", f"#{base['order']} {base['part']}: {said}")
+        return PartOutcome(**base, success=False, trials=trials, reason=reason, failure=failure, **extra)
+
+    def _after_learning(self, throw: _Throw, run) -> PartOutcome:
+        """Throw the trial learning chose into the cell, unless there is none, or it is too far off to throw."""
+        goal, faults = throw.goal, _learning_faults(run)
+        best = _production_trial(run)
+        not_learned = dict(trials=len(run.trials), faults=tuple(faults),
+                           details={"learning": run.reason, "learned": False, "faults": faults, "camera": _camera_totals(run)})
+        if best is None:
+            return self._refused(throw.base, PartFailure.LEARNING_FAILED, f"learning failed: {run.reason}",
+                                 f"nothing to throw ({run.reason})", **not_learned)
+        if not run.converged:
+            wild = self._wild(best)
+            if wild is not None:  # it would miss its nest: do not throw it into the parts already placed
+                why = f"not thrown: learning did not converge ({run.reason}); {wild}"
+                return self._refused(throw.base, PartFailure.NOT_THROWN, why, why, **not_learned)
+            self.logger.event("warning", "learning", f"#{goal.order} {goal.part}: {run.reason}; throwing trial "
+                                                     f"{best.index}'s plan"
+                                                     + ("" if best.clean else " (its grasp was lost: no trial kept it)"))
+        return self._production(throw, best, run, faults)
 
     def _wild(self, best) -> str | None:
         """Why the best trial of a learning that did not converge is too far off to throw (None: throw it).
@@ -209,53 +233,43 @@ class JobRun:
                 f"more than {MISS_FACTOR:g}× the landing tolerance ({self.tol.position * 1e3:.1f} mm, "
                 f"{np.degrees(self.tol.angle):.1f}°)")
 
-    def _log_trials(self, goal, part, body, model, plant, thrower, run) -> None:
+    def _log_trials(self, throw: _Throw, thrower: SimThrower, run) -> None:
         """Every trial in order: its throw (or its failed plan), its /learning record, a warning per issue."""
+        goal = throw.goal
         placed = [(p.part, p.pose) for p in self.placed]
-        records = iter(thrower.records)  # one per trial that threw
+        thrown = iter(thrower.thrown)  # one per trial that threw, with what the camera made of it
         for trial in run.trials:
             label = f"trial {trial.index}"
             if trial.observation is None:  # the plan failed: nothing was thrown
-                self.logger.failed_plan(order=goal.order, label=label, part=part, model=model, plan=trial.plan,
+                self.logger.failed_plan(order=goal.order, label=label, part=throw.part, model=throw.model, plan=trial.plan,
                                         virtual_goal=trial.virtual_goal)
             else:
-                record = next(records)
-                self.wall_sim += record.wall_time_s
-                t_f = trial.plan.release.flight_time
-                rng = np.random.default_rng([thrower.seed, trial.index])  # the stream SimThrower measured it with
-                frames_seen, fit = plant.measure(record, t_f, rng)
-                command = command_from_plan(trial.plan, model, t_f + RECORD_MARGIN_S)
-                self.logger.throw(order=goal.order, label=label, part=part, body=body, model=model,
-                                  plan=trial.plan, command=command, record=record, frames_seen=frames_seen, fit=fit,
+                t = next(thrown)
+                self.wall_sim += t.record.wall_time_s
+                self.logger.throw(order=goal.order, label=label, part=throw.part, body=throw.body, model=throw.model,
+                                  plan=trial.plan, command=t.command, record=t.record, frames_seen=t.frames, fit=t.fit,
                                   true_z=trial.observation.true, virtual_goal=trial.virtual_goal, placed=placed)
             self.logger.json("/learning", "cell.LearningTrial", _trial_dict(goal, trial, run))
             for issue in trial.issues:
                 self.logger.event("warning", "learning", f"#{goal.order} {goal.part} {label}: {issue}")
             self.progress("trial", goal=goal, trial=trial)
 
-    def _production(self, goal, part, body, model, plant, best, run, base, targets, target_nominal, faults) -> PartOutcome:
-        log = self.logger
-        plan = best.plan
-        command = command_from_plan(plan, model, plan.release.flight_time + self.settle)
-        plant.world.contents = self.contents(dynamic=self.capture == "physics")
-        prod = run_production(plant.world, command, targets, self.capture)
+    def _production(self, throw: _Throw, best, run, faults: list[dict]) -> PartOutcome:
+        """The production throw of ``best``'s plan into the cell (parts placed before free to move), and its verdict."""
+        goal, log, plan = throw.goal, self.logger, best.plan
+        command = command_from_plan(plan, throw.model, plan.release.flight_time + self.settle)
+        throw.plant.world.contents = self.contents(dynamic=self.capture == "physics")
+        prod = run_production(throw.plant.world, command, throw.targets, self.capture)
         self.wall_sim += prod.trial.wall_time_s
-        goal_pose = scene3d.goal_pose_world(goal.x, goal.y, goal.phi, part.pose(goal.resting_pose))
-        expected = goal_pose
-        target_actual = None
-        if target_nominal is not None:  # a mate: its place on the target as the target really lies now
-            name = next(iter(targets))
-            if name in prod.placed_after:
-                p, R = prod.placed_after[name]
-                target_actual = scene3d.WorldPose(p, R)
-                expected = target_actual.compose(target_nominal.inverse().compose(goal_pose))
-        R_AP = part_body(part, goal.resting_pose).R_AP
-        landing = judge(prod, f"#{goal.order} {goal.part}", targets, expected, R_AP, self.tol)
+        goal_pose = scene3d.goal_pose_world(goal.x, goal.y, goal.phi, throw.part.pose(goal.resting_pose))
+        expected = self._expected(throw, prod, goal_pose)
+        landing = judge(prod, f"#{goal.order} {goal.part}", throw.targets, expected, throw.body.R_AP, self.tol)
         rng = np.random.default_rng([self.options.seed, goal.order, 0])
-        frames_seen, fit = plant.measure(prod.trial, plan.release.flight_time, rng)
-        log.throw(order=goal.order, label="production", part=part, body=body, model=model, plan=plan, command=command,
-                  record=prod.trial, frames_seen=frames_seen, fit=fit, true_z=prod.trial.goal_state(plan.release.flight_time),
-                  virtual_goal=best.virtual_goal, placed=[(p.part, p.pose) for p in self.placed], contacts=landing.contacts)
+        frames_seen, fit = throw.plant.measure(prod.trial, plan.release.flight_time, rng)
+        log.throw(order=goal.order, label="production", part=throw.part, body=throw.body, model=throw.model, plan=plan,
+                  command=command, record=prod.trial, frames_seen=frames_seen, fit=fit,
+                  true_z=prod.trial.goal_state(plan.release.flight_time), virtual_goal=best.virtual_goal,
+                  placed=[(p.part, p.pose) for p in self.placed], contacts=landing.contacts)
         if landing.collision:
             log.event("error", "collision", landing.collision)
         grasp = prod.trial.grasp
@@ -264,20 +278,29 @@ class JobRun:
             log.event("warning", "throw", f"#{goal.order} {goal.part} production: {GRASP_LOST}: {grasp.state}: {grasp.detail}")
         self._moved_by(goal, prod)
         if landing.ok:
-            self.placed.append(Placement(goal.order, self.placed_name(goal), part, R_AP, goal_pose, expected, landing.pose))
+            self.placed.append(PlacedPart(goal.order, self.placed_name(goal), throw.part, throw.body.R_AP, goal_pose,
+                                          expected, landing.pose))
             log.placed_frame(goal.order, landing.pose)
-        level = "info" if landing.ok else "error"
-        text = "placed" if landing.ok else landing.reason
-        log.event(level, "verdict", f"#{goal.order} {goal.part} → {base['target']}: {text} "
-                                    f"({landing.position_error * 1e3:.2f} mm, {math.degrees(landing.angle_error):.2f}°)")
+        log.event("info" if landing.ok else "error", "verdict",
+                  f"#{goal.order} {goal.part} → {throw.base['target']}: {'placed' if landing.ok else landing.reason} "
+                  f"({landing.position_error * 1e3:.2f} mm, {math.degrees(landing.angle_error):.2f}°)")
         details = {"learning": run.reason, "learned": run.converged, "thrown_trial": best.index,
                    "thrown_trial_clean": best.clean, "production_grasp": grasp.state,
-                   "rest_speed_mps": landing.rest_speed, "tilt_deg": math.degrees(landing.tilt), "landed_after_release_s": _finite(landing.landed_at),
-                   "contacts": list(landing.contacts), "captured_at_s": _finite(prod.captured_at),
-                   "faults": faults, "camera": _camera_totals(run)}
-        return PartOutcome(**base, success=landing.ok, trials=len(run.trials), position_error=landing.position_error,
+                   "rest_speed_mps": landing.rest_speed, "tilt_deg": math.degrees(landing.tilt),
+                   "landed_after_release_s": finite_or_none(landing.landed_at), "contacts": list(landing.contacts),
+                   "captured_at_s": finite_or_none(prod.captured_at), "faults": faults, "camera": _camera_totals(run)}
+        return PartOutcome(**throw.base, success=landing.ok, trials=len(run.trials), position_error=landing.position_error,
                            angle_error=landing.angle_error, collision=landing.collision, reason=landing.reason,
-                           learned=run.converged, details=details, faults=tuple(faults))
+                           failure=landing.failure, learned=run.converged, details=details, faults=tuple(faults))
+
+    def _expected(self, throw: _Throw, prod, goal_pose: scene3d.WorldPose) -> scene3d.WorldPose:
+        """Where the part counts as placed: its goal, or for a mate its place on the target as the target lies now."""
+        name = next(iter(throw.targets), None)
+        if throw.target_nominal is None or name not in prod.placed_after:
+            return goal_pose
+        p, R = prod.placed_after[name]
+        target_actual = scene3d.WorldPose(p, R)
+        return target_actual.compose(throw.target_nominal.inverse().compose(goal_pose))
 
     def _moved_by(self, goal, prod) -> None:
         """Parts placed before that this throw moved: their new pose, and their verdict if out of tolerance."""
@@ -292,7 +315,7 @@ class JobRun:
                 why = f"moved by the throw of #{goal.order}: now {miss}"
                 old = self.outcomes[p.order]
                 if old.success:
-                    self.outcomes[p.order] = dataclasses.replace(old, success=False, reason=why,
+                    self.outcomes[p.order] = dataclasses.replace(old, success=False, reason=why, failure=PartFailure.MOVED,
                                                                  position_error=distance, angle_error=angle)
                     self.logger.event("error", "verdict", f"#{p.order} {p.part.name}: {why}")
             self.logger.placed_frame(p.order, p.pose)
@@ -319,13 +342,10 @@ def _learning_faults(run) -> list[dict]:
     return [{"kind": issue.kind, "trial": index, "detail": issue.detail} for index, issue in run.issues]
 
 
-def _compile_faults(reason: str | None) -> list[dict]:
+def _compile_faults(goal: ThrowGoal) -> list[dict]:
     """A planner failure behind a goal the compiler found infeasible (an out-of-reach goal is no fault)."""
-    reason = reason or ""
-    for kind, mark in ((PLANNER_ERROR, ERROR_REASON), (PLANNER_TIMEOUT, TIME_LIMIT_REASON)):
-        if mark in reason:
-            return [{"kind": kind, "trial": None, "detail": f"while compiling: {reason}"}]
-    return []
+    kind = {PlanFailure.RAISED: PLANNER_ERROR, PlanFailure.TIME_LIMIT: PLANNER_TIMEOUT}.get(goal.plan_failure)
+    return [] if kind is None else [{"kind": kind, "trial": None, "detail": f"while compiling: {goal.reason}"}]
 
 
 def _camera_totals(run) -> dict:
@@ -336,12 +356,6 @@ def _camera_totals(run) -> dict:
         for key in totals:
             totals[key] += int((camera or {}).get(key) or 0)
     return totals
-
-
-def _finite(x) -> float | None:
-    return float(x) if x is not None and np.isfinite(x) else None
-
-
 
 
 def _trial_dict(goal, trial, run) -> dict:

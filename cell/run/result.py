@@ -4,6 +4,21 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from enum import Enum
+
+
+class PartFailure(str, Enum):
+    """Why a part was not placed, as data (the outcome's ``reason`` says it in words, with the numbers)."""
+
+    NO_THROW = "no_throw"  # the compiler found no clear, feasible throw
+    TARGET_NOT_PLACED = "target_not_placed"  # the part it mates with was not placed
+    LEARNING_FAILED = "learning_failed"  # learning ended without a measured trial to throw
+    NOT_THROWN = "not_thrown"  # learning did not converge, and its best trial is too far off to throw
+    COLLISION = "collision"  # it hit something in flight
+    NEVER_LANDED = "never_landed"  # it never touched its target
+    NOT_AT_REST = "not_at_rest"  # still moving at the end of the landing
+    OFF_TARGET = "off_target"  # it came to rest beyond the landing tolerance
+    MOVED = "moved"  # placed, then moved out of tolerance by a later throw
 
 
 @dataclass(frozen=True)
@@ -19,7 +34,7 @@ class PartOutcome:
     position_error, angle_error : m, rad — the rest pose (or the ideal capture pose) against the goal
         (for a mate: against its place on the target as the target really lies); NaN without a landing.
     collision : "<part> hit <body> at <t> s after release", or None.
-    reason : why it failed (None on success).
+    reason : why it failed (None on success); ``failure`` the same as data.
     learned : the learning converged (measured error within tolerance, confirmed).
     capture : the landing model used.
     details : JSON-ready extras (contacts, learning reason, rest speed, faults, camera totals, ...).
@@ -40,6 +55,7 @@ class PartOutcome:
     capture: str = ""
     details: dict = field(default_factory=dict, compare=False)
     faults: tuple[dict, ...] = field(default=(), compare=False)
+    failure: PartFailure | None = None
 
     def to_dict(self) -> dict:
         """The part object of `cell run --json`."""

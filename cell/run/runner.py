@@ -60,66 +60,22 @@ def run_job(job_path=None, out=None, options: RunOptions = RunOptions(), force: 
         return _run_job(job_path, out, options, force, progress, command_line)
 
 
-def _run_job(job_path, out, options, force, progress, command_line) -> RunResult:
-    from cell.task.compile.compiler import compile_job
+def _run_job(job_path, out, options: RunOptions, force: bool, progress, command_line) -> RunResult:
     from cell.task.compile.job import load_job
-    from cell.task.compile.output import goal_to_dict
 
     progress = progress or (lambda *a, **k: None)
     reset_caches()  # a run never depends on what its process solved before
     wall0 = time.perf_counter()
     job = load_job(job_path or DEFAULT_JOB)
     t_load = time.perf_counter() - wall0
-    out = Path(out) if out is not None else Path(f"{job.name}.mcap")
-    if out.is_dir():
-        raise CellInputError(f"{out}: is a folder, not a log file")
-    if out.exists() and not force:
-        raise CellInputError(f"{out}: the log exists (use --force to overwrite it)")
+    out = _log_path(out, job.name, force)
     images = options.images if options.images is not None else len(job.feed) <= IMAGE_GOALS
-    capture = job.layout.data.capture
     log = McapLog(out, force=force)
     logger = RunLogger(log, None, images)
-    outcomes: list[PartOutcome] = []
-    interrupted = False
-    t_compile = 0.0
-    jr = None
+    stages = _Stages(job, options, log, logger, progress, wall0, t_load)
     try:
-        log.metadata("run", {"job": job.name, "job_file": str(job.path), "log_file": str(out), "seed": options.seed, "capture": capture,
-                             "images": images, "max_trials": options.max_trials,
-                             "command_line": json.dumps(list(command_line) or sys.argv),
-                             "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
-        log.metadata("versions", _versions())
-        _attach_files(log, job)
-        progress("stage", text=f"compiling {job.name}")
-        t = time.perf_counter()
-        compiled = compile_job(job)
-        t_compile = time.perf_counter() - t
-        jr = JobRun(job, compiled, logger, options, progress)
-        logger.spec = jr.spec
-        logger.event("info", "run", f"job {job.name}: {len(compiled.goals)} throws, capture {capture}, seed {options.seed}")
-        logger.cell(jr.statics, jr.fixtures)
-        logger.goals(compiled, [goal_to_dict(g) for g in compiled.goals])
-        for g in compiled.goals:
-            if not g.feasible:
-                logger.event("warning", "compile", f"#{g.order} {g.part}: no clear, feasible throw ({g.reason})")
-        log.flush()
-        try:
-            outcomes = jr.run()
-        except KeyboardInterrupt:
-            interrupted = True
-            outcomes = [jr.outcomes[g.order] for g in compiled.goals if g.order in jr.outcomes]
-            logger.event("warning", "run", f"interrupted after {len(outcomes)} of {len(compiled.goals)} throws")
-        timing = _timing(t_load, t_compile, jr, logger, wall0)
-        result = RunResult(job.name, str(out), capture, tuple(outcomes), timing, options.seed, interrupted)
-        for p in outcomes:
-            logger.json("/outcome", "cell.PartOutcome", {**p.to_dict(), "order": p.order, "capture": p.capture,
-                                                         "learned": p.learned, "details": p.details})
-        logger.json("/summary", "cell.RunSummary", summary_payload(result))
-        logger.event("info" if result.success else "error", "run",
-                     f"{sum(p.success for p in outcomes)}/{len(compiled.goals)} placed")
-        log.metadata("outcome", {"success": result.success, "interrupted": interrupted,
-                                 "parts": json.dumps([p.to_dict() for p in outcomes], allow_nan=False)})
-        log.metadata("timing", {f"{k}_s": f"{v:.3f}" for k, v in _timing(t_load, t_compile, jr, logger, wall0).to_dict().items()})
+        _start_log(log, job, out, options, images, command_line)
+        result = stages.run(str(out))
     except BaseException as err:
         if not isinstance(err, KeyboardInterrupt):
             try:
@@ -132,6 +88,92 @@ def _run_job(job_path, out, options, force, progress, command_line) -> RunResult
     return dataclasses.replace(result, timing=dataclasses.replace(result.timing, total=time.perf_counter() - wall0))
 
 
+def _log_path(out, job_name: str, force: bool) -> Path:
+    """The log to write (None: ``<job name>.mcap`` here); CellInputError for a folder, or a log that exists."""
+    out = Path(out) if out is not None else Path(f"{job_name}.mcap")
+    if out.is_dir():
+        raise CellInputError(f"{out}: is a folder, not a log file")
+    if out.exists() and not force:
+        raise CellInputError(f"{out}: the log exists (use --force to overwrite it)")
+    return out
+
+
+def _start_log(log: McapLog, job, out: Path, options: RunOptions, images: bool, command_line) -> None:
+    """The run's metadata (job, seed, capture, command line, versions) and the job's files as attachments."""
+    log.metadata("run", {"job": job.name, "job_file": str(job.path), "log_file": str(out), "seed": options.seed,
+                         "capture": job.layout.data.capture, "images": images, "max_trials": options.max_trials,
+                         "command_line": json.dumps(list(command_line) or sys.argv),
+                         "started_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())})
+    log.metadata("versions", _versions())
+    _attach_files(log, job)
+
+
+class _Stages:
+    """A loaded job run into its open log: compile, throw every goal, then the verdicts."""
+
+    def __init__(self, job, options: RunOptions, log: McapLog, logger: RunLogger, progress, wall0: float, t_load: float):
+        self.job, self.options, self.log, self.logger, self.progress = job, options, log, logger, progress
+        self.wall0, self.t_load, self.t_compile = wall0, t_load, 0.0
+        self.jr: JobRun | None = None
+
+    def run(self, log_path: str) -> RunResult:
+        compiled = self.compile()
+        outcomes, interrupted = self.throw_all(compiled)
+        result = RunResult(self.job.name, log_path, self.job.layout.data.capture, tuple(outcomes), self.timing(),
+                           self.options.seed, interrupted)
+        self.verdicts(result, len(compiled.goals))
+        return result
+
+    def compile(self):
+        """The compiled job, logged (the cell, the goals, a warning per goal without a throw) and flushed."""
+        from cell.task.compile.compiler import compile_job
+        from cell.task.compile.output import goal_to_dict
+
+        job, logger = self.job, self.logger
+        self.progress("stage", text=f"compiling {job.name}")
+        t = time.perf_counter()
+        compiled = compile_job(job)
+        self.t_compile = time.perf_counter() - t
+        self.jr = JobRun(job, compiled, logger, self.options, self.progress)
+        logger.spec = self.jr.spec
+        logger.event("info", "run", f"job {job.name}: {len(compiled.goals)} throws, capture {job.layout.data.capture}, "
+                                    f"seed {self.options.seed}")
+        logger.cell(self.jr.statics, self.jr.fixtures)
+        logger.goals(compiled, [goal_to_dict(g) for g in compiled.goals])
+        for g in compiled.goals:
+            if not g.feasible:
+                logger.event("warning", "compile", f"#{g.order} {g.part}: no clear, feasible throw ({g.reason})")
+        self.log.flush()
+        return compiled
+
+    def throw_all(self, compiled) -> tuple[list[PartOutcome], bool]:
+        """Every goal's outcome, in order; on Ctrl-C those finished so far (and True)."""
+        try:
+            return self.jr.run(), False
+        except KeyboardInterrupt:
+            outcomes = [self.jr.outcomes[g.order] for g in compiled.goals if g.order in self.jr.outcomes]
+            self.logger.event("warning", "run", f"interrupted after {len(outcomes)} of {len(compiled.goals)} throws")
+            return outcomes, True
+
+    def verdicts(self, result: RunResult, goals: int) -> None:
+        """/outcome per part, /summary, the closing event and the outcome and timing metadata."""
+        logger = self.logger
+        for p in result.parts:
+            logger.json("/outcome", "cell.PartOutcome", {**p.to_dict(), "order": p.order, "capture": p.capture,
+                                                         "learned": p.learned, "details": p.details})
+        logger.json("/summary", "cell.RunSummary", summary_payload(result))
+        logger.event("info" if result.success else "error", "run", f"{sum(p.success for p in result.parts)}/{goals} placed")
+        self.log.metadata("outcome", {"success": result.success, "interrupted": result.interrupted,
+                                      "parts": json.dumps([p.to_dict() for p in result.parts], allow_nan=False)})
+        self.log.metadata("timing", {f"{k}_s": f"{v:.3f}" for k, v in self.timing().to_dict().items()})
+
+    def timing(self) -> Timing:
+        jr, logger = self.jr, self.logger
+        return Timing(load=self.t_load, compile=self.t_compile, plan=jr.wall_plan if jr else 0.0,
+                      simulate=jr.wall_sim if jr else 0.0, log=logger.wall_log, render=logger.wall_render,
+                      total=time.perf_counter() - self.wall0)
+
+
 def summary_payload(result: RunResult) -> dict:
     """The run's verdict as logged on /summary: the `--json` object without the wall clock and the log's own path.
 
@@ -141,9 +183,3 @@ def summary_payload(result: RunResult) -> dict:
     """
     out = {k: v for k, v in result.to_dict().items() if k not in ("log", "wall_time_s", "timing_s")}
     return {**out, "interrupted": result.interrupted}
-
-
-def _timing(t_load, t_compile, jr, logger, wall0) -> Timing:
-    return Timing(load=t_load, compile=t_compile, plan=jr.wall_plan if jr else 0.0, simulate=jr.wall_sim if jr else 0.0,
-                  log=logger.wall_log, render=logger.wall_render, total=time.perf_counter() - wall0)
-

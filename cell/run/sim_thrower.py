@@ -1,6 +1,7 @@
 """The learner's thrower on the simulated plant: plan → command → PyBullet → camera.
 
-This is where planner and plant meet (``cell.sim`` never imports ``cell.plan``):
+This is where planner and plant meet (``cell.sim`` never imports ``cell.plan``,
+nor ``cell.learn`` the simulator: the adapter lives in ``cell.run``):
 the plan's B-spline and release become a :class:`~cell.sim.ThrowCommand`
 whose feed-forward torque is the *nominal* model's inverse dynamics (eq 20),
 the plant throws, and its camera measures the flight at the planned flight
@@ -9,17 +10,20 @@ time. Ground truth rides along in the observation for evaluation only.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from types import MappingProxyType
 
 import numpy as np
 
-from cell.model import ThrowModel
-from cell.plan import PlanResult
-from cell.sim.plant import Plant
-from cell.sim.throw import ThrowCommand
-
+from cell.json_numbers import finite_or_none as _num
 from cell.learn.issues import CAMERA_OUTLIERS, FLIGHT_DISTURBED, FRAMES_DROPPED, GRASP_LOST, Issue
 from cell.learn.virtual_goal import Observation
+from cell.model import ThrowModel
+from cell.plan import PlanResult
+from cell.sim.camera import BallisticFit, Frames
+from cell.sim.plant import Plant
+from cell.sim.record import TrialRecord
+from cell.sim.throw import ThrowCommand
 
 RECORD_MARGIN_S = 0.005  # simulate a little past the last instant anyone looks at
 # Frames lost beyond this share of the window are reported (the default camera loses 5 %).
@@ -46,6 +50,16 @@ def command_from_plan(plan: PlanResult, model: ThrowModel, record_after_release:
     )
 
 
+@dataclass(frozen=True, eq=False)
+class Thrown:
+    """One throw of a plan: the command sent, the plant's ground truth, and what the camera made of it."""
+
+    command: ThrowCommand
+    record: TrialRecord
+    frames: Frames
+    fit: BallisticFit
+
+
 class SimThrower:
     """Throws plans on a :class:`~cell.sim.plant.Plant` and measures them with its camera.
 
@@ -60,16 +74,16 @@ class SimThrower:
         self.plant = plant
         self.model = model
         self.seed = int(seed)
-        self.records = []  # the ground truth of every throw, in order
+        self.thrown: list[Thrown] = []  # every throw, in order (a run logs them as they were measured)
 
     def __call__(self, plan: PlanResult, trial: int) -> Observation:
         t_f = plan.release.flight_time
         window_end = self.plant.spec.camera.window_end or 0.0
         command = command_from_plan(plan, self.model, max(t_f, window_end) + RECORD_MARGIN_S)
         record = self.plant.throw(command)
-        self.records.append(record)
         rng = np.random.default_rng([self.seed, trial])
         frames, fit = self.plant.measure(record, t_f, rng)
+        self.thrown.append(Thrown(command, record, frames, fit))
         true = record.goal_state(t_f)
         measured = fit.z.copy()
         if fit.ok:  # the camera's φ is known modulo 2π: report it next to the plan's goal
@@ -133,7 +147,3 @@ def trial_issues(record, frames, fit) -> tuple[Issue, ...]:
         issues.append(Issue(FLIGHT_DISTURBED, f"{fit.disturbed_frames} frames from {fit.disturbed_from:.3f} s after release "
                                               f"do not fit a free flight (the part touched something?): left out of the fit"))
     return tuple(issues)
-
-
-def _num(x: float) -> float | None:
-    return None if not np.isfinite(x) else float(x)

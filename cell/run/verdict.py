@@ -16,6 +16,7 @@ import numpy as np
 
 from cell.sim.landing import ARM_NAMES, ProductionRecord
 
+from .result import PartFailure
 from .scene3d import WorldPose
 
 REST_WINDOW_S = 0.05  # the part must have been this still for this long at the end
@@ -23,7 +24,9 @@ RELEASE_SLACK_S = 1e-3  # an arm contact that starts this soon after separation 
 
 
 @dataclass(frozen=True)
-class Tolerance:
+class LandingTolerance:
+    """When a part at rest counts as placed (the layout's ``landing:`` section, in SI)."""
+
     position: float  # m
     angle: float  # rad, in the throwing plane
     tilt: float  # rad, out of it
@@ -52,6 +55,7 @@ class Landing:
     rest_speed: float  # m/s over the last REST_WINDOW_S
     landed_at: float  # s after release of the first touch of the target (NaN: none)
     contacts: tuple[dict, ...]
+    failure: PartFailure | None = None  # why it is not placed (None: it is)
 
 
 def classify_contacts(prod: ProductionRecord, targets) -> tuple[list[dict], float]:
@@ -75,7 +79,7 @@ def classify_contacts(prod: ProductionRecord, targets) -> tuple[list[dict], floa
     return out, (landed - release if np.isfinite(landed) else float("nan"))
 
 
-def judge(prod: ProductionRecord, part_name: str, targets, expected: WorldPose, R_AP, tol: Tolerance) -> Landing:
+def judge(prod: ProductionRecord, part_name: str, targets, expected: WorldPose, R_AP, tol: LandingTolerance) -> Landing:
     """The landing of ``part_name``: collisions, where it came to rest, and its errors against ``expected``."""
     rec = prod.trial
     contacts, landed_at = classify_contacts(prod, targets)
@@ -88,14 +92,14 @@ def judge(prod: ProductionRecord, part_name: str, targets, expected: WorldPose, 
     n = max(int(round(REST_WINDOW_S / rec.time_step)), 1)
     speed = float(np.max(np.linalg.norm(rec.state[-n:, 3:5], axis=1)))
     distance, angle, tilt = expected.error_to(pose, R_AP)
-    reason = None
+    failure, reason = None, None
     if collision:
-        reason = f"collision in flight: {collision}"
+        failure, reason = PartFailure.COLLISION, f"collision in flight: {collision}"
     elif not np.isfinite(landed_at):
-        reason = "never touched its target"
+        failure, reason = PartFailure.NEVER_LANDED, "never touched its target"
     elif speed > tol.rest_speed:
-        reason = f"not at rest ({speed * 1e3:.0f} mm/s at the end of the landing)"
+        failure, reason = PartFailure.NOT_AT_REST, f"not at rest ({speed * 1e3:.0f} mm/s at the end of the landing)"
     elif tol.miss(distance, angle, tilt):
-        reason = f"came to rest {tol.miss(distance, angle, tilt)}"
+        failure, reason = PartFailure.OFF_TARGET, f"came to rest {tol.miss(distance, angle, tilt)}"
     return Landing(reason is None, reason, collision, pose, expected, distance, angle, tilt, speed, landed_at,
-                   tuple(contacts))
+                   tuple(contacts), failure)

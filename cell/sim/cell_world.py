@@ -27,7 +27,7 @@ import numpy as np
 from cell.model import frames
 
 from .part import collision_pieces
-from .record import Placement
+from .record import PartOnArm
 from .spec import PartBody, PlantSpec
 from .world import LINK_NAMES, World, pybullet
 
@@ -117,7 +117,7 @@ class CellWorld(World):
         self.body_names: dict[int, str] = {}
         self.placed_ids: dict[str, int] = {}
 
-    def build(self, radius: float, theta0: float) -> Placement:
+    def build(self, radius: float, theta0: float) -> PartOnArm:
         placement = super().build(radius, theta0)
         self.body_names = {self.part_id: self.part.name}
         self.placed_ids = {}

@@ -15,7 +15,7 @@ GRASP_STATES = ("held", "slipped", "rolled_A", "rolled_B", "lifted")
 
 
 @dataclass(frozen=True)
-class Placement:
+class PartOnArm:
     """Where the part and the stoppers are, in arm coordinates (u along the arm) [m]."""
 
     radius: float  # the part's CoM along u
@@ -108,7 +108,7 @@ class TrialRecord:
     force_outer: np.ndarray = field(repr=False)
     force_inner: np.ndarray = field(repr=False)
     force_arm: np.ndarray = field(repr=False)
-    placement: Placement
+    placement: PartOnArm
     grasp: GraspReport
     separation: SeparationReport
     out_of_plane: float

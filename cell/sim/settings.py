@@ -11,8 +11,8 @@ from __future__ import annotations
 import numpy as np
 
 from cell.task.files.axes import R_AP
-from cell.task.files.load import LayoutSpec, PartSpec
 from cell.task.files.nominal import arm_model
+from cell.task.files.specs import LayoutSpec, PartSpec
 from cell.task.files.units import MM, MS
 
 from . import spec as sim

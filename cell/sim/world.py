@@ -53,7 +53,7 @@ import numpy as np
 from cell.model import frames
 
 from .part import collision_pieces
-from .record import Placement
+from .record import PartOnArm
 from .spec import PartBody, PlantSpec
 
 
@@ -130,7 +130,7 @@ class World:
         self.client = Client()
         self.arm_id = -1
         self.part_id = -1
-        self.placement: Placement | None = None
+        self.placement: PartOnArm | None = None
 
     # ------------------------------------------------------------------ lifecycle
     def close(self) -> None:
@@ -151,7 +151,7 @@ class World:
         self.close()
 
     # ------------------------------------------------------------------ building
-    def build(self, radius: float, theta0: float) -> Placement:
+    def build(self, radius: float, theta0: float) -> PartOnArm:
         """Reset the simulation; the arm at θ = ``theta0`` [rad] at rest, the part on it at ``radius`` [m]."""
         p, spec = self.client, self.spec
         p.resetSimulation()
@@ -166,7 +166,7 @@ class World:
         arm = spec.arm
         d = arm.thrower_plate_thickness + res.height
         st = spec.stoppers
-        placement = Placement(radius, d, radius + res.l_A + st.outer_clearance, radius - res.l_B - st.inner_clearance)
+        placement = PartOnArm(radius, d, radius + res.l_A + st.outer_clearance, radius - res.l_B - st.inner_clearance)
         self.arm_id = self._build_arm(placement)
         p.resetJointState(self.arm_id, ARM, theta0, 0.0)
         p.setJointMotorControl2(self.arm_id, ARM, pybullet.VELOCITY_CONTROL, force=0.0)
@@ -174,7 +174,7 @@ class World:
         self.placement = placement
         return placement
 
-    def _build_arm(self, at: Placement) -> int:
+    def _build_arm(self, at: PartOnArm) -> int:
         p, spec, arm, contact = self.client, self.spec, self.spec.arm, self.spec.contact
         L, W, t = arm.plate_length, arm.plate_width, arm.plate_thickness
         h, hs, s = arm.thrower_plate_thickness, arm.stopper_height, self.spec.stoppers.thickness
@@ -226,7 +226,7 @@ class World:
             p.changeDynamics(body, link, **kwargs)
         return body
 
-    def _build_part(self, at: Placement, theta0: float) -> int:
+    def _build_part(self, at: PartOnArm, theta0: float) -> int:
         p, part = self.client, self.part
         if self.kind == "boxes":
             halves = [list(b.half_extents) for b in self.pieces]
@@ -264,7 +264,7 @@ class World:
         p.changeDynamics(body, -1, **kwargs)
         return body
 
-    def part_pose_world(self, theta: float, at: Placement) -> tuple[np.ndarray, np.ndarray]:
+    def part_pose_world(self, theta: float, at: PartOnArm) -> tuple[np.ndarray, np.ndarray]:
         """World position (3,) and quaternion (4,) of the part's base frame (its CoM, P axes) resting at ``at``."""
         c_plane = frames.arm_to_plane(theta, np.array([at.radius, at.height]))
         return frames.plane_to_world(c_plane), frames.quaternion_from_matrix(frames.part_rotation(theta, self.part.R_AP))

@@ -25,7 +25,7 @@ from cell.plan import reset_caches
 from cell.task.files.errors import CellInputError
 
 from .ranges import Range
-from .sample import failure_kind, run_sample, sample_seed
+from .sample import failed_sample, run_sample, sample_seed
 from .stats import associations, failure_counts, success_interval
 
 
@@ -131,10 +131,7 @@ def _map(client, job, compiled, params, seed, out, progress) -> tuple[list[dict]
                 r = future.result()
             except Exception as err:  # the worker died under it: a failed sample
                 i, p = by_key[future.key]
-                reason = f"error: {type(err).__name__}: {err}"
-                r = {"index": i, "seed": sample_seed(seed, i), "params": p, "success": False, "trials": 0, "parts": [], "faults": {},
-                     "reason": reason, "failure": failure_kind(reason), "max_position_error_mm": None,
-                     "max_phi_error_deg": None, "wall_time_s": None}
+                r = {"index": i, "seed": sample_seed(seed, i), "params": p, **failed_sample(err), "wall_time_s": None}
             results.append(r)
             out.write(json.dumps({"kind": "sample", **r}, allow_nan=False) + "\n")
             out.flush()

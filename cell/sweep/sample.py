@@ -9,21 +9,39 @@ raises is a failed sample with the error as its reason, never a lost sweep.
 from __future__ import annotations
 
 import math
-import re
 import time
 from collections import Counter
+from enum import Enum
+
+from cell.run.result import PartFailure
 
 from .ranges import perturbed
 
+# What a failed sample failed of: the first failed part's failure, or an error of the sample itself (it raised,
+# or its worker died). The JSON's "failure" and the summary's counts are these values.
+SampleFailure = Enum("SampleFailure", [(f.name, f.value) for f in PartFailure] + [("ERROR", "error")], type=str)
+
 
 class NullLogger:
-    """Takes every message a :class:`cell.run.emit.RunLogger` takes and drops it (a sample keeps only verdicts)."""
+    """The :class:`cell.run.emit.RunLogger` calls a run makes, each dropping what it is given (a sample keeps only
+    verdicts). Spelt out, not caught by ``__getattr__``: a call the logger does not have must fail here too."""
 
     spec = None
     wall_log = wall_render = 0.0
 
-    def __getattr__(self, name):
-        return lambda *args, **kwargs: None
+    def event(self, level, name, text) -> None: ...
+
+    def json(self, topic, schema, payload, t_ns=None) -> None: ...
+
+    def cell(self, statics, fixtures) -> None: ...
+
+    def goals(self, compiled, goal_dicts) -> None: ...
+
+    def throw(self, **kwargs) -> None: ...
+
+    def failed_plan(self, **kwargs) -> None: ...
+
+    def placed_frame(self, order, where) -> None: ...
 
 
 def sample_seed(seed: int, index: int) -> int:
@@ -40,10 +58,9 @@ def run_sample(index: int, params: dict, seed: int, job, compiled, max_trials: i
 
 
 def _run_sample(index: int, params: dict, seed: int, job, compiled, max_trials: int) -> dict:
+    from cell.plan import reset_caches
     from cell.run import RunOptions
     from cell.run.orchestrate import JobRun
-    from cell.plan import reset_caches
-    from cell.sim.settings import plant_spec
 
     wall = time.perf_counter()
     run_seed = sample_seed(seed, index)
@@ -57,9 +74,7 @@ def _run_sample(index: int, params: dict, seed: int, job, compiled, max_trials: 
         run.contact = contact
         parts = run.run()
     except Exception as err:  # a bug or a plant that blew up: this sample failed, the sweep goes on
-        reason = f"error: {type(err).__name__}: {err}"
-        return {**out, "success": False, "trials": 0, "parts": [], "reason": reason, "faults": {}, "failure": failure_kind(reason),
-                "max_position_error_mm": None, "max_phi_error_deg": None, "wall_time_s": time.perf_counter() - wall}
+        return {**out, **failed_sample(err), "wall_time_s": time.perf_counter() - wall}
     failed = [p for p in parts if not p.success]
     reason = None if not failed else f"#{failed[0].order} {failed[0].part}: {failed[0].reason}"
     pos = [p.position_error * 1e3 for p in parts if math.isfinite(p.position_error)]
@@ -67,17 +82,12 @@ def _run_sample(index: int, params: dict, seed: int, job, compiled, max_trials: 
     return {**out, "success": bool(parts) and not failed, "trials": sum(p.trials for p in parts),
             "parts": [p.to_dict() for p in parts], "reason": reason,
             "faults": dict(Counter(f["kind"] for p in parts for f in p.faults)),
-            "failure": None if not failed else failure_kind(failed[0].reason or "unknown"),
+            "failure": None if not failed else SampleFailure(failed[0].failure).value,
             "max_position_error_mm": max(pos, default=None), "max_phi_error_deg": max(ang, default=None),
             "wall_time_s": time.perf_counter() - wall}
 
 
-_NUMBER = re.compile(r"[-+−]?\d+(?:\.\d+)?(?:e[-+]?\d+)?\s*(?:mm/s|m/s|mm|ms|rad/s|rad|deg|°|s|%)?")
-
-
-def failure_kind(reason: str) -> str:
-    """A reason with its numbers and throw numbers taken out, so the same failure counts as one kind."""
-    text = re.sub(r"#\d+", "#n", reason)
-    text = re.sub(r"\([^()]*\)", "", text)  # details in brackets
-    text = _NUMBER.sub("…", text)
-    return re.sub(r"\s+", " ", text).strip(" :;,")[:100]
+def failed_sample(err: BaseException) -> dict:
+    """The verdict of a sample that raised, or whose worker died: its error is its reason."""
+    return {"success": False, "trials": 0, "parts": [], "reason": f"error: {type(err).__name__}: {err}", "faults": {},
+            "failure": SampleFailure.ERROR.value, "max_position_error_mm": None, "max_phi_error_deg": None}

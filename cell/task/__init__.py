@@ -20,8 +20,8 @@ import importlib
 
 _HOMES = {
     "CellInputError": ".files.errors",
-    "DEFAULT_LAYOUT": ".files.load", "DEFAULT_PART": ".files.load", "LayoutSpec": ".files.load",
-    "PartSpec": ".files.load", "load_part": ".files.load", "read_layout": ".files.load", "load_ranges": ".files.load",
+    "DEFAULT_LAYOUT": ".files.load", "DEFAULT_PART": ".files.load", "LayoutSpec": ".files.specs",
+    "PartSpec": ".files.specs", "load_part": ".files.load", "read_layout": ".files.load", "load_ranges": ".files.load",
     "Loaded": ".files.read", "load_file": ".files.read",
     "R_AP": ".files.axes",
     "arm_model": ".files.nominal", "throw_model": ".files.nominal",

@@ -24,26 +24,28 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field, replace
+from enum import Enum
 
 import numpy as np
 
 from cell.model import ThrowModel
-from cell.plan import PlanResult, plan, reset_caches, ydot_windows
+from cell.plan import PlanFailure, PlanResult, plan, reset_caches, ydot_windows
 from cell.plan.convex import ConvexOptions
 from cell.plan.windows import margin_at
 
-from .assign import assign
+from ..files.axes import R_AP
+from ..files.nominal import throw_model
+from ..files.specs import PartSpec
 from ..geometry.braked_arm import BrakedArm
 from ..geometry.clearance import ClearanceReport, Motion, sweep
-from .fork_map import fork_map
-from .job import Arrival, JobSpec
-from ..files.axes import R_AP
-from ..files.load import PartSpec
-from ..files.nominal import throw_model
 from ..geometry.planar import project
 from ..geometry.scene import Nest, Placed, goal_pose, held_in, placed_on
 from ..geometry.shapes import part_pieces
-from .ydot import GoalWindows, Prober, Window, choose, goal_windows
+from .assign import assign
+from .fork_map import fork_map
+from .job import Arrival, JobSpec
+from .ydot import GoalWindows, Prober, Window, goal_windows
+from .ydot_rules import YdotRule, pick, ydot_rule
 
 
 @dataclass(frozen=True)
@@ -64,6 +66,15 @@ class CompileOptions:
     workers: int = 2
 
 
+class GoalFailure(str, Enum):
+    """Why a goal has no clear, feasible throw, as data (its ``reason`` says it in words)."""
+
+    NO_YDOT = "no_ydot"  # no ẏ the rule accepts is both feasible for the arm and clear
+    PLAN_FAILED = "plan_failed"  # the planner finds no feasible motion for the ẏ picked (``plan_failure``: why)
+    FLIGHT_BLOCKED = "flight_blocked"  # the planned flight hits a body
+    UNASSIGNED = "unassigned"  # the assignment leaves the part without a nest
+
+
 @dataclass(frozen=True)
 class ThrowGoal:
     """One throw of a compiled job.
@@ -72,7 +83,9 @@ class ThrowGoal:
     its u–v frame; ``ydot`` [m/s] the vertical velocity chosen (None when no
     clear, feasible throw exists); ``windows`` the feasible, clear windows of
     ẏ with what bounds each side; ``clearance`` the certified clearance of the
-    planned flight; ``plan`` the planner's result for the goal.
+    planned flight; ``plan`` the planner's result for the goal; ``failure``
+    why there is no throw (None: there is one), with the planner's own
+    ``plan_failure`` when it is the plan that failed.
     """
 
     order: int
@@ -91,6 +104,8 @@ class ThrowGoal:
     why: str = ""
     reason: str | None = None
     vx: float = float("nan")  # horizontal velocity of the planned flight [m/s]
+    failure: GoalFailure | None = None
+    plan_failure: PlanFailure | None = None
 
     @property
     def approach(self) -> float | None:
@@ -142,6 +157,10 @@ class _Context:
         """Clearance beyond the margin that ``clear`` still pays for [m]: one margin more, at least 3 mm."""
         return max(self.job.margin, 3e-3)
 
+    def ydot_rule(self, rule: str | float) -> YdotRule:
+        """The rule a sort rule or an assembly step names (a word or an explicit ẏ), with this compile's settings."""
+        return ydot_rule(rule, cap=self.cap, inset=self.options.inset)
+
     def model(self, part: PartSpec, pose: str) -> ThrowModel:
         key = (part.name, pose)
         if key not in self.models:
@@ -168,10 +187,6 @@ def flying_pieces(part: PartSpec, pose: str) -> tuple[np.ndarray, ...]:
     return project([p - com for p in part_pieces(part)], R_AP(part.pose(pose)))
 
 
-def _rule_name(rule) -> str:
-    return "explicit" if isinstance(rule, float) else rule
-
-
 def _windows(ctx: _Context, part, pose, goal, bodies, coarse: bool) -> tuple[Prober, GoalWindows]:
     o = ctx.options
     x, y, phi = goal
@@ -182,29 +197,31 @@ def _windows(ctx: _Context, part, pose, goal, bodies, coarse: bool) -> tuple[Pro
     return prober, gw
 
 
-def solve_goal(ctx: _Context, order: int, arrival: Arrival, part: PartSpec, placed: Placed, bodies, rule) -> ThrowGoal:
+def solve_goal(ctx: _Context, order: int, arrival: Arrival, part: PartSpec, placed: Placed, bodies,
+               rule: YdotRule) -> ThrowGoal:
     """Windows, the rule's ẏ, the plan and the certified clearance of one throw."""
     pose, o = arrival.pose, ctx.options
     goal = goal_pose(placed, R_AP(part.pose(pose)))
     assert goal is not None  # load_job rejected every pose that would need a turn out of the plane
     x, y, phi = goal
     prober, gw = _windows(ctx, part, pose, goal, bodies, coarse=False)
-    base = dict(order=order, part=part.name, resting_pose=pose, target=placed.name, rule=_rule_name(rule),
+    base = dict(order=order, part=part.name, resting_pose=pose, target=placed.name, rule=rule.name,
                 x=x, y=y, phi=phi, windows=gw.windows, arm_windows=tuple(gw.arm.windows))
-    ydot, why = choose(rule, gw, prober, cap=ctx.cap, inset=o.inset)
+    ydot, why = pick(rule, gw, prober)
     if ydot is None:
-        return ThrowGoal(**base, ydot=None, clearance=None, plan=None, why="", reason=why)
+        return ThrowGoal(**base, ydot=None, clearance=None, plan=None, why="", reason=why, failure=GoalFailure.NO_YDOT)
     window = next(w for w in gw.windows if w.lo - 1e-9 <= ydot <= w.hi + 1e-9)
     tries = [ydot]
-    if not isinstance(rule, float) and rule != "apex":  # a rule that may move ẏ may move it inward
+    if rule.movable:  # a rule that may move ẏ may move it inward
         toward = 1.0 if ydot < (window.lo + window.hi) / 2 else -1.0
         tries += [float(np.clip(ydot + toward * o.inset * 2**k, window.lo, window.hi)) for k in range(o.retries)]
     model = ctx.model(part, pose)
-    reason = None
+    reason, failure, plan_failure = None, None, None
     for v in tries:
         result = plan(model, [x, y, phi, v])
         if not result.feasible:
             reason = f"the planner finds no feasible motion for ẏ = {v:.3f} m/s: {result.reason}"
+            failure, plan_failure = GoalFailure.PLAN_FAILED, result.failure
             continue
         rel = result.release
         u = (rel.theta, rel.theta_dot, rel.radius, rel.flight_time)
@@ -215,7 +232,9 @@ def solve_goal(ctx: _Context, order: int, arrival: Arrival, part: PartSpec, plac
             return ThrowGoal(**base, ydot=v, clearance=report, plan=result, why=why + note, vx=motion.v0[0])
         worst = report.bounding
         reason = f"the planned flight for ẏ = {v:.3f} m/s hits {worst.name} (by {-worst.slack * 1e3:.2f} mm)"
-    return ThrowGoal(**base, ydot=ydot, clearance=None, plan=None, why=why, reason=reason)
+        failure, plan_failure = GoalFailure.FLIGHT_BLOCKED, None
+    return ThrowGoal(**base, ydot=ydot, clearance=None, plan=None, why=why, reason=reason, failure=failure,
+                     plan_failure=plan_failure)
 
 
 def compile_job(job: JobSpec, options: CompileOptions = CompileOptions()) -> CompiledJob:
@@ -238,7 +257,7 @@ def _score(ctx: _Context, arrival: Arrival, nest: Nest, rule, cache: dict) -> fl
         placed = held_in(part, nest, nest.name)
         goal = goal_pose(placed, R_AP(part.pose(arrival.pose)))
         prober, gw = _windows(ctx, part, arrival.pose, goal, job.scene.bodies(job.margin, nest), coarse=True)
-        ydot, _ = choose(rule.rule("clear"), gw, prober, cap=ctx.cap, inset=ctx.options.inset)
+        ydot, _ = pick(ctx.ydot_rule(rule.rule("clear")), gw, prober)
         cache[key] = -np.inf if ydot is None else margin_at(ctx.model(part, arrival.pose), *goal, ydot, ConvexOptions())
     return cache[key]
 
@@ -301,7 +320,7 @@ def _sort(ctx: _Context) -> list[ThrowGoal]:
             key = (arrival.part, arrival.pose, nest.name, tuple(p.name for p in placed))
             if key not in solved:
                 solved[key] = solve_goal(ctx, a + 1, arrival, part, here, job.scene.bodies(job.margin, nest, placed),
-                                         rule.rule("clear"))
+                                         ctx.ydot_rule(rule.rule("clear")))
             goal = replace(solved[key], order=a + 1)
             if not goal.feasible and placed and np.isfinite(np.where(struck, -np.inf, scores)[a]).sum() > 1:
                 blocked = (a, j)  # clear in the empty cell, not now: an earlier part may be in the way; try another nest
@@ -322,13 +341,14 @@ def _unassigned(ctx: _Context, a: int, arrival: Arrival, row: np.ndarray, nests,
         nest = next((n for n in nests if job.rule_for(arrival, n) is not None), None)
         if nest is not None:
             part = job.parts[arrival.part]
-            rule = job.rule_for(arrival, nest).rule("clear")
+            rule = ctx.ydot_rule(job.rule_for(arrival, nest).rule("clear"))
             return solve_goal(ctx, a + 1, arrival, part, held_in(part, nest, nest.name),
                               job.scene.bodies(job.margin, nest, placed), rule)
     why = (f"every nest it could go to ({', '.join(options)}) is given to a part the assignment rates higher"
            if options else "no sort rule sends it to a nest")
     return ThrowGoal(order=a + 1, part=arrival.part, resting_pose=arrival.pose, target="", rule="", x=np.nan, y=np.nan,
-                     phi=np.nan, ydot=None, windows=(), arm_windows=(), clearance=None, plan=None, reason=why)
+                     phi=np.nan, ydot=None, windows=(), arm_windows=(), clearance=None, plan=None, reason=why,
+                     failure=GoalFailure.UNASSIGNED)
 
 
 # --------------------------------------------------------------------------- assembling
@@ -345,7 +365,7 @@ def _assemble(ctx: _Context) -> list[ThrowGoal]:
         target = targets[step.onto]
         here = placed_on(part, target.X_WF, step.at, step.name)
         bodies = job.scene.bodies(job.margin, target, placed)
-        goals.append(solve_goal(ctx, i + 1, arrival, part, here, bodies, step.rule("vertical")))
+        goals.append(solve_goal(ctx, i + 1, arrival, part, here, bodies, ctx.ydot_rule(step.rule("vertical"))))
         targets[step.name] = here
         if goals[-1].feasible:
             placed.append(here)

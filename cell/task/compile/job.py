@@ -21,11 +21,12 @@ from scipy.optimize import linear_sum_assignment
 
 from ..files.axes import R_AP
 from ..files.errors import CellInputError, capped, did_you_mean, message, referred
-from ..files.load import LayoutSpec, PartSpec, load_part
+from ..files.load import load_part
 from ..files.marked_yaml import Marks
 from ..files.paths import resolve_reference
 from ..files.read import PathLike, load_file
 from ..files.schema_job import JobFile, SortRule
+from ..files.specs import LayoutSpec, PartSpec
 from ..files.units import MM
 from ..geometry.layout_checks import load_layout
 from ..geometry.scene import Nest, Placed, Scene, build_scene, goal_pose, held_extent, placed_on

@@ -1,4 +1,4 @@
-"""The ẏ of a goal: the windows where the arm can throw *and* the flight clears the cell, and the pick by rule.
+"""The ẏ windows of a goal: where the arm can throw *and* the flight clears the cell (the rules: :mod:`.ydot_rules`).
 
 For a goal (x, y, φ) the planner's ẏ-window query
 (:func:`cell.plan.ydot_windows`) says where a feasible arm motion exists.
@@ -8,13 +8,6 @@ cell (:func:`cell.task.geometry.clearance.sweep`) on a grid of ẏ; the clearanc
 windows' ends are bisected and each end names the body that blocks beyond
 it. The goal's windows are the intersection, each side bounded either by
 the arm (``"arm"``) or by a body.
-
-Rules: ``apex`` ẏ = 0; an explicit value; ``clear`` the ẏ of the largest
-clearance from everything but the target, counted up to one more margin
-(beyond that, the planner's margin decides: a throw at the very edge of what
-the arm can do buys nothing once the flight is well clear); ``vertical`` the
-steepest descent (largest angle of the velocity below the horizontal) — in
-practice the most negative ẏ the arm reaches.
 
 The grid in ẏ is sampled (``step``), so a blocked stretch of ẏ narrower
 than a step could go unseen inside a window: the ẏ finally chosen is always
@@ -26,9 +19,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.optimize import minimize_scalar
 
 from cell.model import ThrowModel
+from cell.model.bisection import bisect_edge
 from cell.plan import YdotWindows, ydot_windows
 from cell.plan.convex import ConvexOptions, best_motion
 
@@ -162,86 +155,8 @@ def goal_windows(prober: Prober, arm: YdotWindows | None = None, step: float = 0
 
 def _edge(prober: Prober, v_out: float, v_in: float, tol: float) -> tuple[float, str]:
     """Bisect between a blocked and a clear ẏ: (the clear end, the body that blocks just beyond it)."""
-    blocked = prober(v_out)
-    while abs(v_in - v_out) > tol:
-        mid = 0.5 * (v_in + v_out)
-        probe = prober(mid)
-        if probe.ok:
-            v_in = mid
-        else:
-            v_out, blocked = mid, probe
+    v_in, v_out = bisect_edge(lambda v: prober(v).ok, v_out, v_in, tol)
+    blocked = prober(v_out)  # probes are remembered: no new sweep
     if blocked.u is None:
         return float(v_in), ARM  # the arm's margin dips below zero inside its own window
     return float(v_in), blocked.clearance.bounding.name
-
-
-# --------------------------------------------------------------------------- the rules
-
-
-def choose(rule: str | float, gw: GoalWindows, prober: Prober, cap: float, inset: float = 0.01) -> tuple[float | None, str]:
-    """The ẏ [m/s] a rule picks inside the goal's windows, and why (or None and why not).
-
-    ``cap`` [m]: ``clear`` maximises the clearance beyond the margin up to
-    this; among the ẏ that reach it, the planner's margin decides (a flight
-    that is clear enough gains nothing by a throw at the edge of what the arm can do).
-    ``inset`` [m/s]: a rule whose optimum lies on a window's side (``clear``,
-    ``vertical``) takes it this far inside, where the margin is not zero.
-    """
-    wins = gw.windows
-    if not wins:
-        return None, _no_window(gw)
-    if isinstance(rule, (int, float)) and not isinstance(rule, bool) or rule == "apex":
-        value = 0.0 if rule == "apex" else float(rule)
-        if any(value in w for w in wins):
-            return value, "apex: ẏ = 0" if rule == "apex" else f"explicit ẏ = {value:g} m/s"
-        shown = ", ".join(f"[{w.lo:.3f}, {w.hi:.3f}]" for w in wins)
-        what = "the apex (ẏ = 0)" if rule == "apex" else f"ẏ = {value:g} m/s"
-        return None, f"{what} lies outside the feasible, clear window(s) {shown} m/s"
-    if rule == "clear":
-        # the clearance counts up to `cap`; among flights that clear by that much, the best arm margin
-        grid = gw.arm.grid
-        margin = np.where(np.isfinite(gw.arm.margin), gw.arm.margin, -1.0)
-
-        def value_of(v):
-            probe = prober(v)
-            if not probe.ok:
-                return -np.inf
-            return min(probe.obstacle_slack, cap) + 1e-2 * cap * float(np.interp(v, grid, margin))
-    elif rule == "vertical":
-        def value_of(v):
-            probe = prober(v)
-            return probe.descent if probe.ok else -np.inf
-    else:
-        raise ValueError(f"unknown ẏ rule {rule!r}")
-    best_v, best = None, -np.inf
-    for w in wins:
-        lo, hi = (w.lo + inset, w.hi - inset) if w.hi - w.lo > 2 * inset else ((w.lo + w.hi) / 2,) * 2
-        pts = [p.ydot for p in gw.probes if lo <= p.ydot <= hi] + [lo, hi]
-        for v in pts:
-            val = value_of(v)
-            if val > best:
-                best_v, best = v, val
-        if hi > lo:
-            res = minimize_scalar(lambda v: -value_of(float(v)), bounds=(lo, hi), method="bounded",
-                                  options={"xatol": 1e-3, "maxiter": 25})
-            if -res.fun > best:
-                best_v, best = float(res.x), -float(res.fun)
-    if rule == "clear":
-        slack = prober(best_v).obstacle_slack
-        if slack >= cap:
-            return best_v, f"clear by {slack * 1e3:.1f} mm beyond the margin (at least {cap * 1e3:.1f}), with the best arm margin"
-        return best_v, f"largest clearance: {slack * 1e3:.1f} mm beyond the margin"
-    return best_v, f"steepest approach: {np.degrees(best):.1f}° below the horizontal"
-
-
-def _no_window(gw: GoalWindows) -> str:
-    if not gw.arm.windows:
-        return "the arm reaches (x, y, φ) with no ẏ at all (no feasible motion for any release)"
-    arm = ", ".join(f"[{lo:.3f}, {hi:.3f}]" for lo, hi in gw.arm.windows)
-    blocked: dict[str, float] = {}  # body → the least it blocks by, over every throw tried
-    for p in gw.probes:
-        if p.clearance is not None and not p.clearance.clear:
-            for b in p.clearance.blocking:
-                blocked[b.name] = max(blocked.get(b.name, -np.inf), b.slack)
-    names = ", ".join(f"{name} (by {-s * 1e3:.1f} mm at least)" for name, s in sorted(blocked.items(), key=lambda kv: kv[1]))
-    return f"every throw the arm can make (ẏ in {arm} m/s) is blocked: {names or 'no clear flight'}"

@@ -17,8 +17,8 @@ from pydantic import BaseModel, ValidationError
 
 from cell.limits import MAX_ERRORS
 
-from .marked_yaml import FieldPath, Mark, Marks
 from .fields import FieldError, FieldErrors, format_number
+from .marked_yaml import FieldPath, Mark, Marks
 
 
 class CellInputError(Exception):

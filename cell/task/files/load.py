@@ -12,101 +12,28 @@ keep the file's values; :mod:`.nominal` is where they become SI.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-
-import trimesh
 
 from cell.limits import MAX_BODIES, MAX_NESTS
 from cell.model import RestingGeometry, resting_geometry
 
 from .axes import R_AP
-from .errors import CellInputError, did_you_mean, message, referred
-from .marked_yaml import FieldPath, Marks
+from .errors import CellInputError, message, referred
+from .marked_yaml import FieldPath
 from .mesh import mesh_from_file, shape_mesh
 from .nominal import arm_model
 from .paths import resolve_reference
 from .read import PathLike, load_file
-from .schema import LayoutFile, PartFile, RestingPose
+from .schema import LayoutFile, PartFile
 from .schema_ranges import DEFAULT_RANGES, Range, RangesFile
+from .specs import LayoutSpec, PartSpec
 
 # The repository root holds the cell package; its data folders (parts/, layouts/) sit there in the
 # editable install we use.
 REPO_ROOT = Path(__file__).resolve().parents[3]
 DEFAULT_LAYOUT = REPO_ROOT / "layouts" / "paper_cell.yaml"
 DEFAULT_PART = REPO_ROOT / "parts" / "block.yaml"
-
-
-@dataclass(frozen=True)
-class PartSpec:
-    """A loaded part file.
-
-    Attributes
-    ----------
-    data : PartFile — the validated file (units as written).
-    path : Path — the file, as given.
-    mesh : trimesh.Trimesh — the part's closed mesh in the part frame P, vertices in m.
-    resting : pose name → RestingGeometry (kg, kg m², m), in file order.
-    marks : line:col of the file's keys (for later messages about this part).
-    """
-
-    data: PartFile
-    path: Path
-    mesh: trimesh.Trimesh = field(repr=False, compare=False)
-    resting: Mapping[str, RestingGeometry]
-    marks: Marks = field(repr=False, compare=False)
-
-    @property
-    def name(self) -> str:
-        return self.data.name
-
-    @property
-    def mass(self) -> float:
-        """Total mass [kg]."""
-        return next(iter(self.resting.values())).mass
-
-    @property
-    def pose_names(self) -> tuple[str, ...]:
-        return tuple(self.resting)
-
-    def pose(self, name: str | None = None) -> RestingPose:
-        """The resting pose called ``name`` (None: the first); CellInputError if there is none."""
-        if name is None:
-            return self.data.resting_poses[0]
-        for pose in self.data.resting_poses:
-            if pose.name == name:
-                return pose
-        hint = did_you_mean(name, list(self.resting), noun="poses")
-        raise CellInputError(f"{self.path}: part {self.name!r} has no resting pose {name!r} ({hint})")
-
-    def geometry(self, pose: str | None = None) -> RestingGeometry:
-        """Resting geometry in pose ``pose`` (None: the first)."""
-        return self.resting[self.pose(pose).name]
-
-
-@dataclass(frozen=True)
-class LayoutSpec:
-    """A loaded layout file.
-
-    Attributes
-    ----------
-    data : LayoutFile — the validated file (units as written).
-    path : Path — the file, as given.
-    marks : line:col of the file's keys.
-    fixture_parts : fixture name → its loaded part (filled in once the layout is checked,
-        :func:`cell.task.geometry.layout_checks.load_layout`).
-    """
-
-    data: LayoutFile
-    path: Path
-    marks: Marks = field(repr=False, compare=False)
-    fixture_parts: Mapping[str, PartSpec] = field(default_factory=lambda: MappingProxyType({}), repr=False, compare=False)
-
-    @property
-    def name(self) -> str:
-        return self.data.name
 
 
 # --------------------------------------------------------------------------- parts

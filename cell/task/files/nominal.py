@@ -8,17 +8,13 @@ own settings, which the nominal model never reads, are built by
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from cell.model import ArmModel, ThrowModel, TorqueSpeedCurve
 
 from .errors import CellInputError, message
+from .specs import LayoutSpec, PartSpec
 from .units import MM
-
-if TYPE_CHECKING:
-    from .load import LayoutSpec, PartSpec
 
 
 def arm_model(layout: LayoutSpec) -> ArmModel:

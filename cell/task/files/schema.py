@@ -18,13 +18,13 @@ from pydantic import BaseModel, Field, field_validator, model_validator
 from pydantic.json_schema import models_json_schema
 
 from .axes import Axis, perpendicular_to
-from .fields import FieldError, FileModel, Name, Number, Positive, Text, exactly_one, format_number as _num, raise_all
+from .fields import FieldError, FileModel, Name, Number, Positive, Text, exactly_one, raise_all
+from .fields import format_number as _num
 from .schema_cell import Conveyor, Fixture, Landing, Obstacle, Pallet
 from .schema_job import JobFile
 from .schema_plant import Plant
 from .schema_ranges import RangesFile
 from .schema_shapes import HShape, TShape
-
 
 # --------------------------------------------------------------------------- part files
 

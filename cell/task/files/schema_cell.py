@@ -19,7 +19,8 @@ from pydantic import Field, Strict, model_validator
 from cell.limits import MAX_COUNT
 
 from .axes import Axis, perpendicular_to
-from .fields import FieldError, FileModel, Name, Number, Positive, Text, format_number as _num, raise_all
+from .fields import FieldError, FileModel, Name, Number, Positive, Text, raise_all
+from .fields import format_number as _num
 
 Count = Annotated[int, Strict(), Field(ge=1, le=MAX_COUNT)]  # le: 10^9 nests would fill the memory
 

@@ -31,10 +31,11 @@ from types import MappingProxyType
 import numpy as np
 
 from ..files.errors import CellInputError, message
-from ..files.load import LayoutSpec, fixture_parts, read_layout
+from ..files.load import fixture_parts, read_layout
 from ..files.marked_yaml import FieldPath
 from ..files.nominal import arm_model
 from ..files.read import PathLike
+from ..files.specs import LayoutSpec
 from ..files.units import MM
 from .clearance import Body, Motion, static_distance, sweep
 from .planar import Pose2, rectangle

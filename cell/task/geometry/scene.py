@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..files.axes import axes_rotation
-from ..files.load import LayoutSpec, PartSpec
+from ..files.specs import LayoutSpec, PartSpec
 from ..files.units import MM
 from .clearance import Body
 from .planar import Pose2, bounds, plane_angle, project, rectangle, rot_z
