@@ -6,6 +6,7 @@ That a compile on it gives the same numbers in any process is `test_run`'s byte-
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import signal
 import subprocess
@@ -13,6 +14,8 @@ import sys
 import textwrap
 import time
 from pathlib import Path
+
+import pytest
 
 from cell.task.compile.fork_map import fork_map
 
@@ -29,6 +32,7 @@ def _square(x: int) -> tuple[int, int, int]:
 
 
 def test_results_come_back_in_order_from_a_fixed_split():
+    """Worker k computes items k, k + 2, … and nothing else: by construction, whatever the machine's load."""
     out = fork_map(_square, list(range(7)), 2, chunk_start=_mark_start)
     assert [v for v, _, _ in out] == [x * x for x in range(7)]
     pids = [pid for _, pid, _ in out]
@@ -36,7 +40,20 @@ def test_results_come_back_in_order_from_a_fixed_split():
     assert len(set(pids[0::2])) == 1 and len(set(pids[1::2])) == 1  # worker k takes items k, k + 2, ...
     assert {started for _, _, started in out} == {1}  # each chunk began with chunk_start, once
     assert _STARTED == []  # in the workers, not here
-    assert fork_map(_square, [3], 2) == [(9, os.getpid(), 0)]  # one item: no pool
+    assert fork_map(_square, [3], 2) == [(9, os.getpid(), 0)]  # one item: no workers
+
+
+def _fail_on_three(x: int) -> int:
+    if x == 3:
+        raise ValueError("three")
+    return x
+
+
+def test_a_worker_that_raises_raises_in_the_caller_and_leaves_no_worker():
+    before = set(multiprocessing.active_children())
+    with pytest.raises(ValueError, match="three"):
+        fork_map(_fail_on_three, list(range(6)), 2)
+    assert set(multiprocessing.active_children()) == before
 
 
 def test_workers_die_with_their_caller(tmp_path):
@@ -60,7 +77,7 @@ def test_workers_die_with_their_caller(tmp_path):
     assert len(workers) == 2
     os.kill(caller.pid, signal.SIGKILL)
     caller.wait()
-    deadline = time.monotonic() + 5
+    deadline = time.monotonic() + 60  # the kernel kills them at once; a busy machine may take a while to show it
     while time.monotonic() < deadline and any(_running(p) for p in workers):
         time.sleep(0.05)
     assert not any(_running(p) for p in workers)

@@ -4,19 +4,21 @@ The compiler scores every nest of a cell before it assigns parts, each score
 independent of the others and seconds long (the planner's ẏ windows): on two
 cores that is half the wall time. Fork, not spawn: the workers start as copies
 of the caller, with the loaded job, its meshes and the planner's compiled
-programs already in memory, and only item numbers and results cross the pipe.
+programs already in memory, and only results cross the pipe.
 
-The split is fixed — worker k of n takes items k, k + n, k + 2n, … in order,
-each run starting from ``chunk_start`` (the compiler resets the planner's
-compiled programs there: a warm program differs from a cold one in the last
-bits) — so the results depend on ``workers`` only, never on timing or on
-which process ran what.
+The split is fixed by construction: worker k of n is started with its chunk
+number k and takes items k, k + n, k + 2n, … in order, each run starting from
+``chunk_start`` (the compiler resets the planner's compiled programs there: a
+warm program differs from a cold one in the last bits). No pool hands out the
+chunks, so which process computes which item depends on ``workers`` only,
+never on timing: the results are the same to the last bit on any machine.
 
 The workers leave signals to the caller: Ctrl-C (sent to the whole process
-group) is ignored in them, and the caller's interrupt ends the pool; each
-worker also asks the kernel to kill it when the caller dies (Linux), so a
-caller killed outright leaves no orphans. Where fork is missing (Windows),
-or for one worker or one item, the map runs in the caller, as it is.
+group) is ignored in them, and the caller's interrupt ends them; each worker
+also asks the kernel to kill it when the caller dies (Linux), so a caller
+killed outright leaves no orphans. A worker that raises sends its exception
+back, and the caller raises it. Where fork is missing (Windows), or for one
+worker or one item, the map runs in the caller, as it is.
 """
 
 from __future__ import annotations
@@ -25,40 +27,77 @@ import ctypes
 import multiprocessing
 import signal
 from collections.abc import Callable, Sequence
+from multiprocessing.connection import Connection, wait
 
 _PR_SET_PDEATHSIG = 1
-_JOB: tuple | None = None  # (fn, items, workers, chunk_start): what the forked workers find in their copy of the caller
 
 
 def fork_map(fn: Callable, items: Sequence, workers: int, chunk_start: Callable | None = None) -> list:
     """``[fn(x) for x in items]`` on ``workers`` processes, in order (see the module docstring)."""
-    global _JOB
     workers = min(workers, len(items))
     if workers <= 1 or "fork" not in multiprocessing.get_all_start_methods():
         return [fn(x) for x in items]
-    _JOB = (fn, items, workers, chunk_start)
+    context = multiprocessing.get_context("fork")
+    started = []
     try:
-        with multiprocessing.get_context("fork").Pool(workers, initializer=_worker_start) as pool:
-            chunks = pool.map(_run_chunk, range(workers), chunksize=1)
+        for k in range(workers):
+            theirs, ours = context.Pipe(duplex=False)
+            process = context.Process(target=_worker, args=(k, workers, fn, items, chunk_start, ours), daemon=True,
+                                      name=f"fork_map-{k}")
+            process.start()
+            ours.close()  # the worker's end: in the worker only, so that its death closes the pipe here
+            started.append((process, theirs))
+        chunks = _collect([conn for _, conn in started])
     finally:
-        _JOB = None
+        for process, conn in started:
+            if process.is_alive():
+                process.terminate()
+            process.join()
+            conn.close()
     out = [None] * len(items)
     for k, results in enumerate(chunks):
         out[k::workers] = results
     return out
 
 
-def _run_chunk(k: int) -> list:
-    fn, items, workers, chunk_start = _JOB
-    if chunk_start is not None:
-        chunk_start()
-    return [fn(x) for x in items[k::workers]]
+def _collect(conns: list[Connection]) -> list[list]:
+    """Each worker's results, by chunk number (as they arrive, so that no worker waits on a full pipe)."""
+    chunks: list = [None] * len(conns)
+    waiting = dict(enumerate(conns))
+    while waiting:
+        for conn in wait(list(waiting.values())):
+            k = next(i for i, c in waiting.items() if c is conn)
+            try:
+                ok, value = conn.recv()
+            except EOFError:
+                raise RuntimeError(f"fork_map: worker {k} died without a result") from None
+            if not ok:
+                raise value
+            chunks[k] = value
+            del waiting[k]
+    return chunks
 
 
-def _worker_start() -> None:
+def _worker(k: int, workers: int, fn: Callable, items: Sequence, chunk_start: Callable | None, conn: Connection) -> None:
+    _leave_signals_to_the_caller()
+    try:
+        if chunk_start is not None:
+            chunk_start()
+        result = (True, [fn(x) for x in items[k::workers]])
+    except BaseException as err:  # noqa: BLE001 (sent to the caller, who raises it)
+        result = (False, err)
+    try:
+        conn.send(result)
+    except Exception as err:  # the exception (or a result) that cannot be pickled: say so instead
+        conn.send((False, RuntimeError(f"fork_map: worker {k} could not send its result ({type(err).__name__}: {err})")))
+    finally:
+        conn.close()
+
+
+def _leave_signals_to_the_caller() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
         ctypes.CDLL(None, use_errno=True).prctl(_PR_SET_PDEATHSIG, signal.SIGKILL)
-    except (OSError, AttributeError):  # not Linux: the pool's own clean-up is all there is
+    except (OSError, AttributeError):  # not Linux: the caller's clean-up is all there is
         pass
