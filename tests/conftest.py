@@ -1,11 +1,27 @@
+"""What every test file shares: the repository, the paper's goal and cell, and two ways to run ``cell``.
+
+Fakes with known answers (a planner, a thrower) are in ``fakes.py``. Tests
+marked ``slow`` (a few seconds or more each) are left out of the edit loop's
+fast lane: ``pytest -m "not slow"``; the CI runs them all.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import sysconfig
+from dataclasses import dataclass
+from pathlib import Path
+
 import numpy as np
 import pytest
 
 from cell.cli import main
-
 from cell.model import ArmModel, RestingGeometry, ThrowModel, TorqueSpeedCurve
 
+ROOT = Path(__file__).resolve().parents[1]  # the repository: parts/, layouts/, tasks/
 PAPER_GOAL = np.array([0.0, 0.4, np.radians(150.0), 0.0])
+PAPER_JOB = ROOT / "tasks" / "paper_throw.yaml"
 
 
 def hand_model(plate_thickness=0.004, viscous=0.05) -> ThrowModel:
@@ -35,36 +51,68 @@ def model() -> ThrowModel:
     return hand_model()
 
 
-def run_cli(capsys, *argv):
-    """Exit code, stdout and stderr of ``cell *argv``, whether main returns or exits."""
+def run_cli(capsys, *argv) -> tuple[int, str, str]:
+    """Exit code, stdout and stderr of ``cell *argv`` in this process, whether main returns or exits."""
     try:
-        code = main(list(argv))
+        code = main([str(a) for a in argv])
     except SystemExit as exc:
         code = exc.code
     out = capsys.readouterr()
     return code, out.out, out.err
 
 
+def cell_process(*argv, cwd=ROOT, script: bool = False) -> subprocess.CompletedProcess:
+    """``cell *argv`` in a process of its own, text captured: ``python -m cell``, or the installed console
+    script (``script``). The timeout only keeps a hung process from hanging the suite: far beyond any run here,
+    also on a busy machine."""
+    command = [str(console_script())] if script else [sys.executable, "-m", "cell"]
+    return subprocess.run([*command, *map(str, argv)], capture_output=True, text=True, encoding="utf-8", cwd=cwd,
+                          timeout=1800)
+
+
+def console_script() -> Path:
+    """The ``cell`` command pip installed beside this Python; a test that needs it fails (never skips) without it."""
+    path = Path(sysconfig.get_path("scripts")) / ("cell.exe" if sys.platform == "win32" else "cell")
+    assert path.is_file(), f"the console script is not installed at {path} (pip install -e .)"
+    return path
+
+
+@dataclass(frozen=True)
+class PaperCell:
+    """The shipped paper cell as the loader reads it: layout, block, nominal model, plant spec and plant body."""
+
+    layout: object
+    part: object
+    model: ThrowModel
+    spec: object
+    body: object
+
+
 @pytest.fixture(scope="session")
-def paper_cell():
-    """The default layout's nominal model, plant and block: (model, plant spec, part body)."""
-    from cell.task import load_layout, load_part, throw_model
+def paper_cell() -> PaperCell:
     from cell.sim.settings import part_body, plant_spec
+    from cell.task import load_layout, load_part, throw_model
 
     layout, part = load_layout(), load_part()
-    return throw_model(layout, part), plant_spec(layout), part_body(part)
+    return PaperCell(layout, part, throw_model(layout, part), plant_spec(layout), part_body(part))
 
 
 @pytest.fixture(scope="session")
-def paper_trial(paper_cell):
+def paper_plan(paper_cell):
+    """The convex planner's plan of the paper's goal in the shipped cell."""
+    from cell.plan import plan
+
+    result = plan(paper_cell.model, PAPER_GOAL)
+    assert result.feasible
+    return result
+
+
+@pytest.fixture(scope="session")
+def paper_trial(paper_cell, paper_plan):
     """The paper's throw on the default plant, simulated once per test run: (the plan, its ground-truth record)."""
     from cell.run.sim_thrower import command_from_plan
-    from cell.plan import plan
     from cell.sim.plant import Plant
 
-    model, spec, body = paper_cell
-    result = plan(model, PAPER_GOAL)
-    assert result.feasible
-    with Plant(spec, body) as plant:
-        record = plant.throw(command_from_plan(result, model, result.release.flight_time + 0.005))
-    return result, record
+    with Plant(paper_cell.spec, paper_cell.body) as plant:
+        record = plant.throw(command_from_plan(paper_plan, paper_cell.model, paper_plan.release.flight_time + 0.005))
+    return paper_plan, record

@@ -16,8 +16,6 @@ import json
 import math
 import os
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import pytest
@@ -27,9 +25,8 @@ from hypothesis import strategies as st
 
 from cell.limits import MAX_ERRORS, MAX_LOG_CHUNK_BYTES, MAX_MESH_BYTES, MAX_TEXT_CHARS
 from tests import strategies as S
-from tests.conftest import run_cli
+from conftest import ROOT, cell_process, run_cli
 
-ROOT = Path(__file__).resolve().parents[1]
 FAST = dict(derandomize=True, deadline=None,
             suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow, HealthCheck.data_too_large])
 GOAL = ["--goal", "0", "0.4", "150", "0"]
@@ -117,6 +114,7 @@ def test_the_writer_of_the_tests_writes_valid_files(project, capsys):
         assert code == 0, out + err
 
 
+@pytest.mark.slow
 @settings(max_examples=60, **FAST)
 @given(data=st.data())
 def test_one_wrong_value_anywhere_is_one_line_at_its_field(project, capsys, data):
@@ -152,6 +150,7 @@ def test_files_beyond_the_limits_or_not_yaml_are_one_line(project, capsys, data,
     no_output_left(argv)
 
 
+@pytest.mark.slow
 @settings(max_examples=40, **FAST)
 @given(data=st.data(), content=S.garbage)
 def test_garbage_files_fail_cleanly(project, capsys, data, content):
@@ -231,6 +230,7 @@ def _part_with_mesh(project: Path, mesh_file: str) -> tuple[Path, int]:
     return file, S.line_of(lines, ("mesh", "file"))
 
 
+@pytest.mark.slow
 @settings(max_examples=40, **FAST)
 @given(mesh=S.bad_mesh(), command=st.sampled_from(["validate", "plan"]))
 def test_bad_meshes_are_one_line_at_the_mesh_file(project, capsys, mesh, command):
@@ -384,6 +384,7 @@ def check_log_command(capsys, command: str, log: Path, logs: Path) -> int:
     return code
 
 
+@pytest.mark.slow
 def test_the_tests_log_is_a_good_one(logs, capsys):
     log = write_log(logs / "good.mcap")
     assert check_log_command(capsys, "inspect", log, logs) == 0
@@ -453,6 +454,7 @@ def test_inspect_messages_that_are_not_what_a_run_writes(logs, capsys, odd, fini
     check_log_command(capsys, "inspect", log, logs)
 
 
+@pytest.mark.slow
 @settings(max_examples=8, **FAST)  # each report that succeeds draws four figures (~1 s)
 @given(odd=odd_payloads())
 def test_report_messages_that_are_not_what_a_run_writes(logs, capsys, odd):
@@ -524,10 +526,7 @@ def test_report_never_leaves_a_partial_folder(logs, capsys):
 # --------------------------------------------------------------------------- the real process
 
 
-def _cell(*argv: str, cwd: Path) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "cell.cli", *argv], capture_output=True, text=True, cwd=cwd, timeout=120)
-
-
+@pytest.mark.slow
 def test_the_process_prints_one_line_and_exits_2(project, logs):
     """No traceback in a real process either (the in-process tests above cover every case; these are the classics)."""
     deep = fresh(project, "parts")
@@ -541,15 +540,13 @@ def test_the_process_prints_one_line_and_exits_2(project, logs):
                        (["plan", "--goal", "nan", "1", "2", "3"], "not a finite number"),
                        (["report", str(garbage), "-o", str(figs)], "not a readable MCAP log"),
                        (["run", str(bad_job), "-o", str(out)], "not UTF-8")]:
-        proc = _cell(*argv, cwd=project)
+        proc = cell_process(*argv, cwd=project)
         assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
         assert len(proc.stderr.splitlines()) == 1 and says in proc.stderr, proc.stderr
     assert not out.exists() and not figs.exists()
 
 
+@pytest.mark.slow
 def test_the_entry_point_too(project):
-    entry = Path(sys.executable).parent / "cell"
-    if not entry.exists():
-        pytest.skip("no `cell` script next to this Python")
-    proc = subprocess.run([str(entry), "compile", "/dev/zero"], capture_output=True, text=True, timeout=120)
+    proc = cell_process("compile", "/dev/zero", script=True)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "not a regular file" in proc.stderr

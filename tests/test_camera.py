@@ -42,6 +42,7 @@ def test_noise_free_frames_give_the_flight_exactly():
     np.testing.assert_allclose(frame_poses(frames(np.random.default_rng(0)))[:, 2], truth(np.arange(0.030, T_F + 1e-9, 0.001))[:, 2], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_the_fit_is_within_its_standard_error():
     """Over many seeds the errors, in units of the reported standard error, are standard normal."""
     scores, residuals = [], []

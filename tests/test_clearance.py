@@ -92,6 +92,7 @@ def brute(pieces, motion, body, samples):
     return best, 0.5 * (t[1] - t[0]) * speed
 
 
+@pytest.mark.slow
 def test_sweep_agrees_with_dense_sampling_on_random_flights():
     rng = np.random.default_rng(11)
     hits = 0
@@ -181,6 +182,7 @@ def test_the_target_counts_only_outside_its_mouth():
     assert not sweep(part, down, [b for b in other if b is not None]).clear
 
 
+@pytest.mark.slow
 def test_the_broad_phase_bound_never_exceeds_the_certified_distance():
     """Far bodies are not sampled; the bound reported for them must still be a lower bound on the true distance."""
     from cell.task.geometry.clearance import FAR_M

@@ -1,14 +1,11 @@
 """`cell plan` as a user runs it: JSON contract, exit codes, one-line errors."""
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from conftest import run_cli as run
+from conftest import cell_process, run_cli as run
 from cell.model import flight_map, wrap_angle
 
 
@@ -61,10 +58,23 @@ def test_ydot_window_json(capsys):
     assert all(m is None or m <= 0 for v, m in zip(w["grid"], w["margin"]) if v > w["windows"][0][1])
 
 
-def test_summary_is_readable(capsys):
+def test_the_summary_says_what_the_json_says(capsys):
+    """The table a person reads states the same plan as ``--json``: status, release, every margin, the bound."""
     code, out, _ = run(capsys, "plan", "--goal", "0", "0.4", "150", "0")
     assert code == 0
-    assert "status    optimal" in out and "release" in out and "M_A" in out and "bound" in out
+    code, js, _ = run(capsys, "plan", "--goal", "0", "0.4", "150", "0", "--json")
+    plan = json.loads(js)
+    lines = {line[:10].strip(): line[10:] for line in out.splitlines() if not line.startswith("  ")}
+    assert lines["status"] == plan["status"] == "optimal"
+    rel = plan["release"]
+    assert lines["release"] == (f"θ_t = {rel['theta']:.4f} rad ({np.degrees(rel['theta']):.2f}°), θ̇_t = {rel['theta_dot']:.3f} "
+                                f"rad/s, r = {rel['radius'] * 1e3:.1f} mm, t_f = {rel['flight_time']:.4f} s")
+    shown = {line.split()[0]: float(line.split()[1]) for line in out.splitlines() if line.startswith("  ")}
+    scale = {"N": 1.0, "M_A": 1e3, "M_B": 1e3, "theta": np.degrees(1.0), "theta_dot": 1.0, "tau": 1.0}  # N, mN·m, °, rad/s, N·m
+    assert shown == {k: pytest.approx(v * scale[k], abs=5e-4) for k, v in plan["margins"].items()}
+    bound = plan["certificate"]["upper_bound"]
+    assert f"of the bound {bound:.4f} set by the release instant" in lines["optimal"]
+    assert any(b["name"] in lines["binding"] for b in plan["binding"])
 
 
 def test_unreachable_goal_exits_1_with_the_reason(capsys):
@@ -103,14 +113,9 @@ def test_bad_layout_file_points_at_the_line(capsys, tmp_path):
     assert f"{bad}:3:11: arm.plate.length_mm: must be > 0 (got -620)" in err.splitlines()
 
 
-CONSOLE_SCRIPT = Path(sys.executable).parent / "cell"
-
-
-@pytest.mark.skipif(not CONSOLE_SCRIPT.exists(), reason="console script not installed beside this Python")
+@pytest.mark.slow
 def test_console_script_runs():
-    proc = subprocess.run(
-        [str(CONSOLE_SCRIPT), "plan", "--goal", "0", "0.4", "150", "0", "--json", "--starts", "2"],
-        capture_output=True, text=True, timeout=120,
-    )
+    """The command pip installs (not ``python -m``): it must be there, and it must plan."""
+    proc = cell_process("plan", "--goal", "0", "0.4", "150", "0", "--json", "--starts", "2", script=True)
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["feasible"] is True

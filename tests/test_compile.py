@@ -2,48 +2,37 @@
 
 from __future__ import annotations
 
-import io
 import itertools
 import json
-from contextlib import redirect_stderr, redirect_stdout
-from pathlib import Path
+import re
 
 import numpy as np
 import pytest
 
-from cell.cli import main
 from cell.model import flight_map, wrap_angle
 from cell.task import load_layout, load_part, throw_model
 from cell.task.compile.assign import assign
 from cell.task.geometry.clearance import Motion, sweep
-from cell.task.compile.compiler import flying_pieces
+from cell.task.compile.compiler import CompileOptions, flying_pieces
 from cell.task.compile.job import load_job
+from conftest import ROOT, cell_process, run_cli
 
-ROOT = Path(__file__).resolve().parents[1]
 
-
-def compile_cli(*argv) -> tuple[int, str, str]:
-    out, err = io.StringIO(), io.StringIO()
-    with redirect_stdout(out), redirect_stderr(err):
-        try:
-            code = main(["compile", *argv])
-        except SystemExit as exc:
-            code = exc.code
-    return code, out.getvalue(), err.getvalue()
+def compiled(job: str) -> dict:
+    """``cell compile JOB --json`` as a user runs it, in a process of its own."""
+    done = cell_process("compile", ROOT / job, "--json")
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout)
 
 
 @pytest.fixture(scope="module")
 def sort_three():
-    code, out, err = compile_cli(str(ROOT / "tasks/sort_three.yaml"), "--json")
-    assert code == 0, err
-    return json.loads(out)
+    return compiled("tasks/sort_three.yaml")
 
 
 @pytest.fixture(scope="module")
 def assemble_ht():
-    code, out, err = compile_cli(str(ROOT / "tasks/assemble_ht.yaml"), "--json")
-    assert code == 0, err
-    return json.loads(out)
+    return compiled("tasks/assemble_ht.yaml")
 
 
 KEYS = {"order", "part", "resting_pose", "target", "x", "y", "phi", "ydot", "ydot_window", "rule", "clearance_m",
@@ -63,6 +52,7 @@ def model_for(part_file, pose):
     return throw_model(load_layout(), load_part(ROOT / part_file), pose)
 
 
+@pytest.mark.slow
 def test_sort_three_is_figure_10(sort_three):
     goals = sort_three["goals"]
     assert sort_three["job"] == "sort_three" and sort_three["feasible"] is True
@@ -88,17 +78,27 @@ def test_sort_three_is_figure_10(sort_three):
         assert reproduces(g, d) < 1e-6
 
 
+def not_bounded_as_named(job, goal: dict, bodies) -> list[tuple[float, str]]:
+    """(ẏ, body) just outside each end of the goal's chosen window where the flight of the release the planner
+    would use is NOT closest to the body that end names, or is clear of it by more than the compiler's probe
+    tolerance (a window keeps only flights certified clear at that tolerance). Empty: ``bounded_by`` is right."""
+    model = model_for("parts/block.yaml", "flat")
+    [lo, hi] = next(w for w in goal["ydot_window"] if w[0] <= goal["ydot"] <= w[1])
+    wrong = []
+    for ydot, name in ((lo - 0.01, goal["bounded_by"][0]), (hi + 0.01, goal["bounded_by"][1])):
+        [root] = [r for r in model.releases([goal["x"], goal["y"], goal["phi"], ydot]) if r.feasible]
+        got = sweep(flying_pieces(job.parts["block"], "flat"), Motion.flight(root.u, model.d, 9.81), bodies)
+        if got.bounding.name != name or got.bounding.slack >= CompileOptions().probe_tol:
+            wrong.append((ydot, name))
+    return wrong
+
+
+@pytest.mark.slow
 def test_third_window_edges_are_the_named_pallets(sort_three):
     """Just outside each end of the third window, the flight hits the body that end names — the whole claim of bounded_by."""
     job = load_job(ROOT / "tasks/sort_three.yaml")
     third = sort_three["goals"][2]
-    model = model_for("parts/block.yaml", "flat")
-    bodies = {b.name: b for b in _bodies_of_third(job)}
-    [lo, hi] = next(w for w in third["ydot_window"] if w[0] <= third["ydot"] <= w[1])
-    for ydot, name in ((lo - 0.01, third["bounded_by"][0]), (hi + 0.01, third["bounded_by"][1])):
-        [root] = [r for r in model.releases([third["x"], third["y"], third["phi"], ydot]) if r.feasible]
-        got = sweep(flying_pieces(job.parts["block"], "flat"), Motion.flight(root.u, model.d, 9.81), [bodies[name]])
-        assert not got.clear, (ydot, name)
+    assert not_bounded_as_named(job, third, _bodies_of_third(job)) == []
     names = {b["name"] for b in third["bodies"]}
     assert {"block in pallet_A[0]", "block in pallet_B[0]"} <= names  # the parts placed before are obstacles
     assert not any(b["name"].startswith("block in") for b in sort_three["goals"][0]["bodies"])
@@ -112,6 +112,7 @@ def _bodies_of_third(job):
     return job.scene.bodies(job.margin, job.scene.nests[2], placed)
 
 
+@pytest.mark.slow
 def test_assemble_ht_steepest_insertions(assemble_ht):
     goals = assemble_ht["goals"]
     assert [g["target"] for g in goals] == ["h_on_t", "t_into_h"] and [g["part"] for g in goals] == ["h_part", "t_part"]
@@ -137,25 +138,33 @@ def test_assemble_ht_steepest_insertions(assemble_ht):
     assert "h_on_t" in {b["name"] for b in t["bodies"]} and "inverted_t" in {b["name"] for b in h["bodies"]}
 
 
+@pytest.mark.slow
 def test_paper_throw_plans_the_paper_goal():
-    code, out, err = compile_cli(str(ROOT / "tasks/paper_throw.yaml"), "--json")
-    assert code == 0, err
-    [g] = json.loads(out)["goals"]
+    [g] = compiled("tasks/paper_throw.yaml")["goals"]
     assert (g["x"], g["y"], np.degrees(g["phi"]), g["ydot"]) == pytest.approx((0.0, 0.4, 150.0, 0.0), abs=1e-6)
     assert g["release"]["theta"] == pytest.approx(0.346, abs=0.01) and g["release"]["theta_dot"] == pytest.approx(9.28, abs=0.15)
 
 
-def test_a_goal_without_a_throw_exits_1(tmp_path):
+@pytest.mark.slow
+def test_a_goal_without_a_throw_exits_1(tmp_path, capsys):
+    """ẏ = 2.5 m/s into pallet_A: exit 1, and the table and stderr say the window it lies outside — the paper
+    throw's own window, whose ends are where its flight starts to hit what they name."""
     for f in ("layouts/paper_cell.yaml", "parts/block.yaml", "parts/meshes/block.obj", "parts/t_part.yaml"):
         (tmp_path / f).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / f).write_text((ROOT / f).read_text())
     (tmp_path / "tasks").mkdir()
     job = tmp_path / "tasks" / "too_fast.yaml"
     job.write_text((ROOT / "tasks/paper_throw.yaml").read_text().replace("ydot: apex", "ydot_mps: 2.5"))
-    code, out, err = compile_cli(str(job))
+    code, out, err = run_cli(capsys, "compile", job)
     assert code == 1
-    assert "NO THROW: ẏ = 2.5 m/s lies outside the feasible, clear window(s) [-0.151, 0.773] m/s" in out
-    assert "throw 1 (block to pallet_A[0]): ẏ = 2.5 m/s lies outside" in err
+    m = re.search(r"NO THROW: ẏ = 2.5 m/s lies outside the feasible, clear window\(s\) \[(-?[0-9.]+), (-?[0-9.]+)\] m/s", out)
+    assert m, out
+    assert "throw 1 (block to pallet_A[0]): ẏ = 2.5 m/s lies outside" in err and err.count("\n") == 1
+    [paper] = compiled("tasks/paper_throw.yaml")["goals"]
+    [[lo, hi]] = paper["ydot_window"]
+    assert (float(m.group(1)), float(m.group(2))) == (round(lo, 3), round(hi, 3)) and lo < 0.0 < hi < 2.5
+    paper_job = load_job(ROOT / "tasks/paper_throw.yaml")
+    assert not_bounded_as_named(paper_job, paper, paper_job.scene.bodies(paper_job.margin, paper_job.scene.nests[0])) == []
 
 
 # --------------------------------------------------------------------------- assignment

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-from pathlib import Path
 
 import jsonschema
 import numpy as np
@@ -23,10 +22,9 @@ from cell.plan import PlanStatus
 from cell.plan.planner import plan, raised, timed_out
 from cell.sim.camera import Frames, fit_ballistic, observe, project_markers, with_outliers
 
-from conftest import PAPER_GOAL, hand_model
+from conftest import PAPER_GOAL, ROOT, hand_model
 from fakes import BIAS, AffinePlant, fake_plan
 
-ROOT = Path(__file__).resolve().parents[1]
 PAPER_JOB = ROOT / "tasks" / "paper_throw.yaml"
 
 
@@ -101,7 +99,7 @@ def test_an_unreachable_virtual_goal_halves_the_step_and_says_so():
     run = learn(hand_model(), PAPER_GOAL, AffinePlant(bias=[0.0, -0.008, 0.0, 0.0]), reachable, LearnOptions(max_trials=4))
     second = run.trials[1]
     assert kinds(second) == [K.VIRTUAL_GOAL_UNREACHABLE] and "step halved 2×" in second.issues[0].detail
-    assert second.virtual_goal[1] <= y_limit and second.observation is not None
+    assert second.virtual_goal[1] == pytest.approx(y_limit, abs=1e-12) and second.observation is not None  # 8 mm / 4
     # when halving cannot reach it either, learning stops with the planner's reason
     never = lambda model, z: fake_plan(model, z, feasible=np.allclose(z, PAPER_GOAL))  # noqa: E731
     run = learn(hand_model(), PAPER_GOAL, AffinePlant(), never, LearnOptions(backtracks=2))
@@ -218,7 +216,7 @@ def seen_truth(z, spec):
 
 def test_outliers_on_the_plant_camera(paper_cell, paper_throw_record):
     """The layout's camera with 10 % outliers, on a real throw: measured z within a few σ of the record's truth."""
-    _, spec, body = paper_cell
+    spec, body = paper_cell.spec, paper_cell.body
     record, t_f = paper_throw_record
     camera = dataclasses.replace(spec.camera, outlier_probability=0.1, outlier=0.02)
     truth = record.goal_state(t_f)
@@ -239,7 +237,7 @@ def test_frame_drops_are_counted_and_too_many_end_learning_not_the_run(paper_cel
     from cell.run.sim_thrower import SimThrower
     from cell.sim.plant import Plant
 
-    model, spec, body = paper_cell
+    model, spec, body = paper_cell.model, paper_cell.spec, paper_cell.body
     lossy = dataclasses.replace(spec, camera=dataclasses.replace(spec.camera, drop_probability=0.5))
     with Plant(lossy, body) as plant:
         run = learn(model, PAPER_GOAL, SimThrower(plant, model, 0), options=LearnOptions(max_trials=1))
@@ -272,7 +270,7 @@ def test_a_part_slipping_on_the_arm_is_reported_per_trial(paper_cell):
     from cell.run.sim_thrower import SimThrower
     from cell.sim.plant import Plant
 
-    model, spec, body = paper_cell
+    model, spec, body = paper_cell.model, paper_cell.spec, paper_cell.body
     slippery = dataclasses.replace(spec, contact=dataclasses.replace(spec.contact, plate_friction=0.5))
     with Plant(slippery, body) as plant:
         thrower = SimThrower(plant, model, 0)
@@ -341,6 +339,7 @@ def _by_topic(path) -> dict[str, list]:
     return out
 
 
+@pytest.mark.slow
 def test_camera_outliers_in_a_job_are_rejected_and_reported(paper_job, tmp_path):
     outlying = lambda s: dataclasses.replace(s, camera=dataclasses.replace(s.camera, outlier_probability=0.1))  # noqa: E731
     outcome, log = _job_run(paper_job, tmp_path, "outliers", outlying)
@@ -359,6 +358,7 @@ def test_camera_outliers_in_a_job_are_rejected_and_reported(paper_job, tmp_path)
     assert any(K.CAMERA_OUTLIERS in e for e in _events(log))
 
 
+@pytest.mark.slow
 def test_a_slipping_part_in_a_job_is_a_reported_fault(paper_job, tmp_path):
     slippery = lambda s: dataclasses.replace(s, contact=dataclasses.replace(s.contact, plate_friction=0.5))  # noqa: E731
     outcome, log = _job_run(paper_job, tmp_path, "slip", slippery, max_trials=3)
@@ -376,6 +376,7 @@ def test_a_slipping_part_in_a_job_is_a_reported_fault(paper_job, tmp_path):
     assert K.VIRTUAL_GOAL_UNREACHABLE in kinds_seen
 
 
+@pytest.mark.slow
 def test_a_whole_job_survives_an_injected_planner_failure(tmp_path):
     from cell.run import RunOptions, format_table, run_job
     from cell.run.runner import summary_payload
@@ -398,6 +399,7 @@ def test_a_whole_job_survives_an_injected_planner_failure(tmp_path):
     assert log["/summary"][0]["faults"] == [fault]
 
 
+@pytest.mark.slow
 def test_a_planner_exception_while_compiling_makes_the_goal_infeasible(tmp_path, monkeypatch):
     """The compiler has no fault hook of its own: a solver bug is simulated under the planner's entry point."""
     import cell.plan.planner as planner_module

@@ -7,6 +7,7 @@ from cell.model import flight_inverse, flight_map, flight_jacobian, flight_state
 from conftest import PAPER_GOAL
 
 
+@pytest.mark.slow
 def test_random_releases_are_recovered_by_the_inverse(model):
     rng = np.random.default_rng(7)
     box = model.box

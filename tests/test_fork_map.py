@@ -18,8 +18,8 @@ from pathlib import Path
 import pytest
 
 from cell.task.compile.fork_map import fork_map
+from conftest import ROOT, cell_process
 
-ROOT = Path(__file__).resolve().parents[1]
 _STARTED: list[int] = []
 
 
@@ -92,6 +92,7 @@ def _running(pid: int) -> bool:
     return state != "Z"
 
 
+@pytest.mark.slow
 def test_a_compile_on_two_workers_gives_the_same_numbers_in_any_process():
     """``cell compile`` in a process of its own and a compile here after other work (cold programs, as a run
     starts) agree to the last bit: the pool's split and its cold start leave no trace in the results."""
@@ -101,8 +102,7 @@ def test_a_compile_on_two_workers_gives_the_same_numbers_in_any_process():
     from cell.task.compile.output import job_to_dict
 
     job = ROOT / "tasks/sort_three.yaml"
-    proc = subprocess.run([sys.executable, "-m", "cell", "compile", str(job), "--json"], capture_output=True,
-                          text=True, encoding="utf-8", timeout=120)
+    proc = cell_process("compile", job, "--json")
     assert proc.returncode == 0, proc.stderr
     theirs = json.loads(proc.stdout)
     reset_caches()

@@ -10,6 +10,8 @@ import pytest
 from cell.run import RunOptions, run_job
 from tests.conftest import run_cli
 
+pytestmark = pytest.mark.slow  # every test here runs a whole job
+
 ROOT = Path(__file__).resolve().parents[1]
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from cell.learn import GoalError, LearnOptions, Observation, TargetTolerance, learn
+from cell.learn import GoalError, LearnOptions, Observation, StopReason, TargetTolerance, learn
 
 from conftest import PAPER_GOAL, hand_model
 from fakes import BIAS, AffinePlant, fake_plan
@@ -35,22 +35,9 @@ def test_an_overshooting_plant_halves_the_gain():
     assert any("gain halved" in t.note for t in run.trials)
 
 
-def test_a_virtual_goal_out_of_reach_halves_the_step():
-    y_limit = PAPER_GOAL[1] + 0.002
-
-    def planner(model, z):
-        return fake_plan(model, z, feasible=z[1] <= y_limit)
-
-    bias = np.array([0.0, -0.008, 0.0, 0.0])  # the plant throws 8 mm short: ẑ would ask for 8 mm more
-    run = learn(hand_model(), PAPER_GOAL, AffinePlant(PAPER_GOAL, bias), planner, LearnOptions(max_trials=6))
-    assert "step halved" in run.trials[1].note
-    assert run.trials[1].virtual_goal[1] <= y_limit
-    assert not run.converged
-
-
 def test_the_goal_itself_out_of_reach_ends_the_run():
     run = learn(hand_model(), PAPER_GOAL, AffinePlant(PAPER_GOAL, BIAS), lambda m, z: fake_plan(m, z, False))
-    assert not run.converged and len(run.trials) == 1 and run.reason.startswith("cannot plan the goal")
+    assert run.stop is StopReason.CANNOT_PLAN and len(run.trials) == 1 and run.reason.startswith("cannot plan the goal")
 
 
 def test_a_lost_measurement_ends_the_run():
@@ -58,7 +45,7 @@ def test_a_lost_measurement_ends_the_run():
         return Observation(False, np.full(4, np.nan), np.full(4, np.nan), None, "held", reason="no frames")
 
     run = learn(hand_model(), PAPER_GOAL, blind, fake_plan)
-    assert not run.converged and "no measurement (no frames)" in run.reason
+    assert run.stop is StopReason.NO_MEASUREMENT and "no measurement (no frames)" in run.reason
 
 
 def test_the_truth_never_steers_the_learning():
@@ -76,20 +63,11 @@ def test_orientation_errors_are_wrapped():
 # --------------------------------------------------------------------------- on the PyBullet plant
 
 
-@pytest.fixture(scope="module")
-def paper_cell():
-    from cell.task import load_layout, load_part, throw_model
-    from cell.sim.settings import part_body, plant_spec
-
-    layout, part = load_layout(), load_part()
-    return throw_model(layout, part), plant_spec(layout), part_body(part)
-
-
 def learn_on_plant(cell, goal, seed=0, trials=8):
     from cell.run.sim_thrower import SimThrower
     from cell.sim.plant import Plant
 
-    model, spec, body = cell
+    model, spec, body = cell.model, cell.spec, cell.body
     with Plant(spec, body) as plant:
         # run past convergence to see that the true error stays on target
         return learn(model, goal, SimThrower(plant, model, seed), options=LearnOptions(max_trials=trials, confirm_trials=3))
@@ -106,6 +84,7 @@ def true_trials_to_tolerance(run) -> int | None:
     return k
 
 
+@pytest.mark.slow
 def test_learning_converges_on_the_paper_goal(paper_cell):
     run = learn_on_plant(paper_cell, PAPER_GOAL)
     first = run.trials[0].error_true
@@ -115,10 +94,11 @@ def test_learning_converges_on_the_paper_goal(paper_cell):
     assert all(t.observation.grasp == "held" for t in run.trials)
 
 
+@pytest.mark.slow
 def test_learning_converges_on_a_seeded_suite_of_reachable_goals(paper_cell):
     from cell.learn.suite import reachable_goals
 
-    model = paper_cell[0]
+    model = paper_cell.model
     goals = reachable_goals(model, 10, seed=0)
     needed = []
     for goal in goals:

@@ -69,6 +69,7 @@ def test_a_writer_that_dies_leaves_what_it_flushed(tmp_path):
     log.close()
 
 
+@pytest.mark.slow
 def test_sigterm_finishes_the_log(tmp_path):
     out = tmp_path / "term.mcap"
     proc = subprocess.Popen([sys.executable, "-m", "cell.cli", "run", str(ROOT / "tasks" / "paper_throw.yaml"),

@@ -1,12 +1,13 @@
 """The convex phase-plane planner: global optimum, certificate, dense feasibility, reasons, windows."""
 
 import dataclasses
+import re
 
 import numpy as np
 import pytest
 
 from cell.model import TorqueSpeedCurve, flight_map, throw_constraints
-from cell.plan import ConvexOptions, PlanStatus, SQPOptions, plan_convex, plan_sqp, ydot_windows
+from cell.plan import METHODS, ConvexOptions, PlanFailure, PlanStatus, SQPOptions, plan, plan_convex, plan_sqp, ydot_windows
 from cell.plan.certificate import release_bound
 from cell.plan.phase_plane import PhasePlaneOptions, solve_phase_plane
 from conftest import PAPER_GOAL, hand_model
@@ -25,6 +26,7 @@ def plans():
     return model, [(g, plan_convex(model, g)) for g in GOALS]
 
 
+@pytest.mark.slow
 def test_convex_optimum_is_never_below_the_best_sqp_start_and_within_its_certificate(plans):
     model, results = plans
     for goal, convex in results:
@@ -38,6 +40,7 @@ def test_convex_optimum_is_never_below_the_best_sqp_start_and_within_its_certifi
         assert min(sqp.margins_normalised.values()) <= cert.upper_bound + 1e-9
 
 
+@pytest.mark.slow
 def test_paper_goal_is_certified_optimal(plans):
     _, results = plans
     convex = results[0][1]
@@ -48,6 +51,7 @@ def test_paper_goal_is_certified_optimal(plans):
     assert min(search.theta) < convex.start_theta < max(search.theta)
 
 
+@pytest.mark.slow
 def test_convex_plans_satisfy_every_constraint_densely(plans):
     model, results = plans
     for _, plan in results:
@@ -80,6 +84,7 @@ def test_more_cells_and_rounds_do_not_change_the_optimum():
     assert 0 < coarse.duration <= 1.0
 
 
+@pytest.mark.slow
 def test_a_goal_the_arm_is_too_weak_for_names_the_limit():
     # 1 N·m instead of 18: at the paper's release no acceleration keeps the block from rolling
     model = hand_model()
@@ -91,6 +96,7 @@ def test_a_goal_the_arm_is_too_weak_for_names_the_limit():
     assert not plan_sqp(weak, PAPER_GOAL, SQPOptions(starts=4)).feasible
 
 
+@pytest.mark.slow
 def test_a_windup_beats_every_monotone_motion():
     # release at −57° and 8 rad/s: from rest below, the block would tip; swinging back first works
     model = hand_model()
@@ -101,11 +107,21 @@ def test_a_windup_beats_every_monotone_motion():
     assert windup.objective > monotone.objective + 0.1
 
 
-def test_unreachable_goal_reason_comes_from_the_flight():
-    plan = plan_convex(hand_model(), [2.0, 0.0, np.radians(120), -4.0])
-    assert plan.status is PlanStatus.INFEASIBLE and "exceeds θ̇_max 12.57 rad/s" in plan.reason
+@pytest.mark.parametrize("method", METHODS)
+def test_an_unreachable_goal_is_out_of_reach_by_the_flight_alone(method):
+    """Either planner: no release within the arm's box reaches (2 m, 0, 120°, −4 m/s). The reason names the speed the
+    closest release needs, which the flight inverse confirms, against θ̇_max = 720°/s."""
+    model, goal = hand_model(), [2.0, 0.0, np.radians(120), -4.0]
+    result = plan(model, goal, method=method)
+    assert result.status is PlanStatus.INFEASIBLE and result.failure is PlanFailure.OUT_OF_REACH and result.trajectory is None
+    m = re.search(r"release speed ([0-9.]+) rad/s exceeds θ̇_max 12.57 rad/s", result.reason)
+    assert m, result.reason
+    roots = model.releases(goal)
+    assert roots and not any(r.feasible for r in roots)
+    assert min(abs(r.u[1] - float(m.group(1))) for r in roots) < 0.005 and float(m.group(1)) > 4 * np.pi
 
 
+@pytest.mark.slow
 def test_deterministic():
     model = hand_model()
     a, b = plan_convex(model, GOALS[2]), plan_convex(model, GOALS[2])
@@ -113,6 +129,7 @@ def test_deterministic():
     assert a.objective == b.objective and a.start_search == b.start_search
 
 
+@pytest.mark.slow
 def test_ydot_window_of_the_papers_goal():
     model = hand_model()
     w = ydot_windows(model, 0.0, 0.4, np.radians(150), step=0.25)

@@ -1,10 +1,13 @@
 """The paper's SQP planner: gradients, the paper's goal, dense feasibility, infeasibility."""
 
+import dataclasses
+import re
+
 import numpy as np
 import pytest
 
-from cell.model import bspline, flight_map, wrap_angle
-from cell.plan import NLPOptions, PlanStatus, SQPOptions, ThrowNLP, plan_sqp
+from cell.model import TorqueSpeedCurve, flight_map, wrap_angle
+from cell.plan import NLPOptions, PlanFailure, PlanStatus, SQPOptions, ThrowNLP, plan_sqp
 from conftest import PAPER_GOAL
 from truth import independent_slacks
 
@@ -27,15 +30,16 @@ def test_analytic_gradients_match_finite_differences(model, objective):
 
 
 @pytest.fixture(scope="module")
-def paper_plan():
+def sqp_plan():
     from conftest import hand_model
 
     model = hand_model()
     return model, plan_sqp(model, PAPER_GOAL, SQPOptions(starts=8, seed=1))
 
 
-def test_paper_goal_is_planned_feasibly(paper_plan):
-    model, plan = paper_plan
+@pytest.mark.slow
+def test_paper_goal_is_planned_feasibly(sqp_plan):
+    model, plan = sqp_plan
     assert plan.status is PlanStatus.OPTIMAL and plan.feasible
     rel = plan.release
     assert rel.theta == pytest.approx(0.346, abs=0.03)
@@ -50,8 +54,9 @@ def test_paper_goal_is_planned_feasibly(paper_plan):
     assert plan.trajectory.evaluate([0.0])[1][0] == pytest.approx(0.0, abs=1e-9)
 
 
-def test_dense_samples_satisfy_every_constraint_by_independent_formulas(paper_plan):
-    model, plan = paper_plan
+@pytest.mark.slow
+def test_dense_samples_satisfy_every_constraint_by_independent_formulas(sqp_plan):
+    model, plan = sqp_plan
     s = plan.samples
     assert s.t.size >= 200 and s.t[0] == 0 and s.t[-1] == pytest.approx(plan.release.time)
     # an even finer grid than the reported one, recomputed from the spline
@@ -70,6 +75,7 @@ def test_dense_samples_satisfy_every_constraint_by_independent_formulas(paper_pl
     assert min(rest["N"], rest["M_A"], rest["M_B"]) > 0
 
 
+@pytest.mark.slow
 def test_knots_alone_are_not_enough_but_refinement_fixes_it(model):
     # The paper's knots-only NLP: some local optima violate constraints between knots.
     knots_only = plan_sqp(model, PAPER_GOAL, SQPOptions(starts=12, seed=3, refine_rounds=0))
@@ -80,19 +86,26 @@ def test_knots_alone_are_not_enough_but_refinement_fixes_it(model):
         assert not rec.feasible or rec.objective <= refined.objective + 1e-12
 
 
-def test_unreachable_goal_says_what_blocks_it(model):
-    plan = plan_sqp(model, [2.0, 0.0, np.radians(120), -4.0], SQPOptions(starts=2))
-    assert plan.status is PlanStatus.INFEASIBLE and not plan.feasible
-    assert "exceeds θ̇_max 12.57 rad/s" in plan.reason
+@pytest.mark.slow
+def test_a_goal_the_arm_cannot_throw_is_infeasible_with_the_constraint_named(model):
+    """1 N·m instead of 18: flights reach the paper's goal, no motion does. The reason names the constraint the best
+    start breaks, by how much and when, and the motion really breaks it there (by the paper's formulas again)."""
+    weak = dataclasses.replace(model, arm=dataclasses.replace(model.arm, torque_curve=TorqueSpeedCurve((0.0, 4 * np.pi), (1.0, 0.7))))
+    plan = plan_sqp(weak, PAPER_GOAL, SQPOptions(starts=4))
+    assert plan.status is PlanStatus.INFEASIBLE and plan.failure is PlanFailure.NO_FEASIBLE_MOTION
+    m = re.fullmatch(r"no motion keeps every constraint: best of 4 starts has (\S+): violated by ([0-9.]+) N·m at t = ([0-9.]+) s",
+                     plan.reason)
+    assert m, plan.reason
+    name, by, at = m.group(1), float(m.group(2)), float(m.group(3))
+    worst = min(plan.violated, key=lambda r: r.normalised)
+    assert worst.name == name and worst.group == "tau"
+    t = np.linspace(0, plan.trajectory.duration, 4001)
+    th, w, a = plan.trajectory.evaluate(t)
+    tau = independent_slacks(weak, plan.release.radius, t, th, w, a)["tau"]
+    assert tau.min() == pytest.approx(-by, abs=2e-3) and t[np.argmin(tau)] == pytest.approx(at, abs=2e-3)
 
 
-def test_a_goal_the_grasp_cannot_reach_is_infeasible_with_the_constraint_named(model):
-    # φ = 150° just 5 cm above the pivot: the release must spin fast on a short, low flight.
-    plan = plan_sqp(model, [0.05, 0.05, np.radians(150), 0.0], SQPOptions(starts=4))
-    assert not plan.feasible
-    assert plan.reason
-
-
+@pytest.mark.slow
 def test_same_seed_same_plan(model):
     a = plan_sqp(model, PAPER_GOAL, SQPOptions(starts=3, seed=9))
     b = plan_sqp(model, PAPER_GOAL, SQPOptions(starts=3, seed=9))
@@ -100,6 +113,7 @@ def test_same_seed_same_plan(model):
     assert a.objective == b.objective
 
 
+@pytest.mark.slow
 def test_maxmin_is_consistent_across_starts_and_never_below_the_paper_objective(model):
     paper = plan_sqp(model, PAPER_GOAL, SQPOptions(nlp=NLPOptions(objective="paper"), starts=8, seed=2))
     maxmin = plan_sqp(model, PAPER_GOAL, SQPOptions(starts=8, seed=2))

@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import json
 import shutil
-import subprocess
-import sys
 from collections import defaultdict
 from pathlib import Path
 
@@ -14,9 +12,10 @@ import pytest
 
 from cell.log.read import iter_log, read_attachments, read_metadata, read_summary
 from cell.run import RunOptions, run_job
-from tests.conftest import run_cli
+from conftest import ROOT, cell_process, run_cli
 
-ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.slow  # every test here runs a whole job
+
 PAPER = str(ROOT / "tasks" / "paper_throw.yaml")
 
 
@@ -137,8 +136,7 @@ def test_same_seed_same_results(paper_run, tmp_path):
     result = run_job(PAPER, inside, RunOptions(seed=0))
     assert [p.to_dict() for p in result.parts] == first["parts"]
     again = tmp_path / "again.mcap"
-    proc = subprocess.run([sys.executable, "-m", "cell.cli", "run", PAPER, "-o", str(again), "--json", "--seed", "0"],
-                          capture_output=True, text=True, encoding="utf-8", timeout=120)
+    proc = cell_process("run", PAPER, "-o", again, "--json", "--seed", "0")
     assert proc.returncode == 0, proc.stderr
     assert json.loads(proc.stdout)["parts"] == first["parts"]
     reference = _payloads(out)

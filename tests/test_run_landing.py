@@ -7,42 +7,38 @@ import pytest
 
 from cell.run.sim_thrower import command_from_plan
 from cell.model import frames
-from cell.plan import plan
 from cell.run.scene3d import WorldPose, goal_pose_world, rect_box
 from cell.run.verdict import LandingTolerance, judge
 from cell.sim.cell_world import CellContents, StaticBody, cell_plant
 from cell.sim.landing import run_production
-from cell.task import load_layout, load_part, throw_model
-from cell.sim.settings import part_body, plant_spec
+from cell.sim.settings import part_body
 from cell.task.geometry.planar import Pose2
-from tests.conftest import PAPER_GOAL
+from conftest import PAPER_GOAL
 
 
 @pytest.fixture(scope="module")
-def paper():
-    layout, part = load_layout(), load_part()
-    model = throw_model(layout, part, "flat")
-    result = plan(model, PAPER_GOAL)
-    return layout, part, model, result
+def paper(paper_cell, paper_plan):
+    """The shipped cell (the block flat, its first pose) and the plan of the paper's goal."""
+    return paper_cell, paper_plan
 
 
 def _throw(paper, statics, targets, capture="physics", settle=0.3):
-    layout, part, model, result = paper
-    body = part_body(part, "flat")
-    plant = cell_plant(plant_spec(layout), body, CellContents(statics=tuple(statics)))
-    command = command_from_plan(result, model, result.release.flight_time + settle)
+    cell, result = paper
+    plant = cell_plant(cell.spec, cell.body, CellContents(statics=tuple(statics)))
+    command = command_from_plan(result, cell.model, result.release.flight_time + settle)
     with plant:
         return run_production(plant.world, command, targets, capture)
 
 
 def test_a_body_in_the_flight_is_a_collision_with_both_names_and_the_time(paper):
-    _, part, _, result = paper
+    cell, result = paper
+    part = cell.part
     # a 20 mm post at the flight's midpoint (the nominal flight passes (0.13, 0.37) m at ~0.12 s)
     post = StaticBody("post", "obstacle", (rect_box(Pose2(0.13, 0.37, 0.0), (-0.01, 0.01, -0.01, 0.01)),))
     prod = _throw(paper, [post], {"pallet_A"})
     goal = goal_pose_world(*PAPER_GOAL[:3], part.pose("flat"))
     landing = judge(prod, "#1 block", {"pallet_A"}, goal, part_body(part, "flat").R_AP, LandingTolerance(5e-3, 0.035, 0.09, 5e-3))
-    assert not landing.ok and landing.collision is not None
+    assert not landing.ok and landing.collision is not None and landing.failure.value == "collision"
     assert landing.collision.startswith("#1 block hit post at ")
     t = float(landing.collision.split(" at ")[1].split(" s")[0])
     assert 0.05 < t < result.release.flight_time
@@ -50,7 +46,7 @@ def test_a_body_in_the_flight_is_a_collision_with_both_names_and_the_time(paper)
 
 
 def test_ideal_capture_holds_the_part_where_it_first_touches(paper):
-    _, part, _, result = paper
+    cell, result = paper
     # a plate just above the goal: the block's top corner (28 mm above its CoM at 150°) touches it near the apex
     X = Pose2(0.0, 0.4 + 0.025, 0.0)
     plate = StaticBody("catcher", "pallet", (rect_box(X, (-0.1, 0.1, 0.0, 0.005)),))

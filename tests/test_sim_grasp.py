@@ -10,21 +10,12 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import pytest
 
 from cell.model import bspline
 from cell.sim.plant import Plant
 from cell.sim.throw import ThrowCommand
-from cell.task import load_layout, load_part, throw_model
-from cell.sim.settings import part_body, plant_spec
 
 RADIUS = 0.25  # m
-
-
-@pytest.fixture(scope="module")
-def cell():
-    layout, part = load_layout(), load_part()
-    return throw_model(layout, part), plant_spec(layout), part_body(part)
 
 
 def speed_profile(theta0: float, knots_s, speeds, t_total: float, n: int = 24):
@@ -50,8 +41,8 @@ def nominal(model, ctrl, dt, t_total):
     return t, model.quantities(RADIUS, th, w, a), a
 
 
-def test_high_acceleration_holds_the_block(cell):
-    model, spec, body = cell
+def test_high_acceleration_holds_the_block(paper_cell):
+    model, spec, body = paper_cell.model, paper_cell.spec, paper_cell.body
     ctrl, dt = speed_profile(-0.3, [0.0, 0.04], [0.0, 9.0], 0.04)  # still accelerating at the end
     _, q, a = nominal(model, ctrl, dt, 0.04)
     assert a.max() > 200 and 0.6 * model.arm.torque_max < q["tau"].max() < model.arm.torque_max  # near the limit
@@ -61,8 +52,8 @@ def test_high_acceleration_holds_the_block(cell):
     assert abs(record.grasp.max_tilt) < np.radians(0.05)
 
 
-def test_coasting_at_speed_rolls_the_block_about_A(cell):
-    model, spec, body = cell
+def test_coasting_at_speed_rolls_the_block_about_A(paper_cell):
+    model, spec, body = paper_cell.model, paper_cell.spec, paper_cell.body
     # the stoppers hold the block (the outer one 0.1 mm away): only rolling is left to it
     held_by_stoppers = dataclasses.replace(spec, stoppers=dataclasses.replace(spec.stoppers, outer_clearance=1e-4))
     ctrl, dt = speed_profile(-0.6, [0.0, 0.12, 0.2], [0.0, 11.0, 11.0], 0.2)
@@ -79,8 +70,8 @@ def test_coasting_at_speed_rolls_the_block_about_A(cell):
     assert record.grasp.state == "slipped", record.grasp.detail
 
 
-def test_braking_hard_during_the_motion_lifts_the_block(cell):
-    model, spec, body = cell
+def test_braking_hard_during_the_motion_lifts_the_block(paper_cell):
+    model, spec, body = paper_cell.model, paper_cell.spec, paper_cell.body
     ctrl, dt = speed_profile(-0.5, [0.0, 0.1, 0.125, 0.16], [0.0, 7.0, 2.0, 2.0], 0.16)
     _, q, _ = nominal(model, ctrl, dt, 0.16)
     assert q["N"].min() < 0

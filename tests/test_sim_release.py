@@ -89,6 +89,7 @@ def bearing():
     return record, spec, body
 
 
+@pytest.mark.slow
 def test_the_stopper_push_matches_an_independent_rigid_body_model(bearing):
     record, spec, body = bearing
     i = record.release_index

@@ -14,11 +14,6 @@ from cell.sim.world import World
 from cell.task import load_layout, load_part, throw_model
 
 
-@pytest.fixture(scope="module")
-def cell(paper_cell):
-    return paper_cell
-
-
 def test_frames_round_trip():
     R_AP = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # any proper rotation
     for phi in (-2.5, -0.3, 0.0, 0.7, 3.0):
@@ -72,9 +67,9 @@ def test_the_paper_throw_is_held_and_released_cleanly(paper_trial):
     assert record.release_time == pytest.approx(record.motion_start + result.trajectory.duration, abs=1e-12)
 
 
-def test_mass_properties_are_set_explicitly(cell):
+def test_mass_properties_are_set_explicitly(paper_cell):
     """PyBullet takes a compound's inertia from its bounding box; the plant sets the true one."""
-    _, spec, body = cell
+    spec, body = paper_cell.spec, paper_cell.body
     spec = dataclasses.replace(spec, part_error=dataclasses.replace(spec.part_error, mass_factor=1.3, inertia_factor=0.7))
     with World(spec, body) as world:
         world.build(0.25, 0.0)
@@ -117,8 +112,8 @@ def test_concave_parts_are_unions_of_boxes():
     np.testing.assert_allclose(only.half_extents, [0.03, 0.015, 0.015])
 
 
-def test_a_slanted_concave_part_is_refused(cell):
-    _, _, body = cell
+def test_a_slanted_concave_part_is_refused(paper_cell):
+    body = paper_cell.body
     star = trimesh.creation.box(extents=[0.06, 0.03, 0.03])
     v = star.vertices.copy()
     v[np.argmax(v[:, 0] + v[:, 1] + v[:, 2])] *= 0.3  # push one corner in: concave, slanted faces
@@ -130,16 +125,16 @@ def test_a_slanted_concave_part_is_refused(cell):
     assert kind == "hull"
 
 
-def test_default_markers_are_the_corners_facing_the_camera(cell):
-    _, _, body = cell
+def test_default_markers_are_the_corners_facing_the_camera(paper_cell):
+    body = paper_cell.body
     corners = marker_positions(dataclasses.replace(body, markers=None))
     assert corners.shape == (4, 3)
     w = (body.R_AP @ (corners - body.com).T)[2]
     np.testing.assert_allclose(w, 0.015)  # the face at w = +15 mm looks at the camera (world −y)
 
 
-def test_the_plant_section_is_converted_to_si(cell):
-    _, spec, _ = cell
+def test_the_plant_section_is_converted_to_si(paper_cell):
+    spec = paper_cell.spec
     assert spec.sim.time_step == pytest.approx(5e-4) and spec.sim.settle_time == pytest.approx(0.05)
     assert spec.contact.stiffness == pytest.approx(5e4)  # 50 N/mm per contact point
     assert spec.stoppers.inner_clearance == pytest.approx(1e-4) and spec.stoppers.outer_clearance == pytest.approx(2e-3)

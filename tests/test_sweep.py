@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import json
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,9 +15,8 @@ from cell.sweep.stats import associations, failure_counts, success_interval
 from cell.task.files.errors import CellInputError
 from cell.task import load_layout
 from cell.sim.settings import plant_spec
-from tests.conftest import run_cli
+from conftest import ROOT, run_cli
 
-ROOT = Path(__file__).resolve().parents[1]
 PAPER = ROOT / "tasks" / "paper_throw.yaml"
 
 
@@ -97,6 +95,7 @@ def cluster():
         yield c
 
 
+@pytest.mark.slow
 def test_a_campaign_on_a_running_scheduler_is_the_samples_run_here(cluster, tmp_path):
     """Three samples on a Dask scheduler: the results file, the summary, and each sample as run in this process."""
     ranges = tuple(Range(r.name, r.low, r.high) for r in DEFAULT_RANGES)
@@ -168,3 +167,15 @@ def test_a_failed_sample_counts_by_the_kind_of_its_first_failure():
     assert got["success"] is False and got["failure"] == "no_throw" and got["trials"] == 0
     assert got["reason"] == "#1 block: no throw: no nest takes it"
     assert failure_counts([got, {**got, "success": True}]) == {"no_throw": 1}
+
+
+def test_the_null_logger_takes_every_call_a_run_logger_takes_and_no_other():
+    """A sample runs a job with a logger that drops everything: it must take each of RunLogger's calls (a new one
+    must be added to it), and a misspelt call must fail, not vanish."""
+    from cell.run.emit import RunLogger
+    from cell.sweep.sample import NullLogger
+
+    calls = {n for n in vars(RunLogger) if not n.startswith("_") and callable(getattr(RunLogger, n))}
+    assert calls <= {n for n in vars(NullLogger) if callable(getattr(NullLogger, n))}
+    with pytest.raises(AttributeError):
+        NullLogger().evnt("info", "run", "misspelt")

@@ -4,17 +4,18 @@ from __future__ import annotations
 
 import json
 import random
+import re
 from pathlib import Path
 
 import jsonschema
+import numpy as np
 import pytest
 
-from conftest import run_cli as run
+from conftest import ROOT, run_cli as run
 from cell.task.files.marked_yaml import parse
 from cell.task.files.schema import json_schema
 from cell.task.validate import file_kind
 
-ROOT = Path(__file__).resolve().parents[1]
 SHIPPED = sorted(str(p.relative_to(ROOT)) for folder in ("parts", "layouts", "tasks") for p in (ROOT / folder).glob("*.yaml"))
 BROKEN = ROOT / "tests" / "broken"
 
@@ -78,12 +79,13 @@ EXPECTED = {
     "escapes_project.yaml": [
         f"tests/broken/escapes_project.yaml:3:1: layout: must stay inside the project folder {str(ROOT)!r} "
         f"(got '../../../etc/cell_layout.yaml', which resolves to {str(ROOT.parent / 'etc/cell_layout.yaml')!r})"],
+    # the numbers in these two: test_the_numbers_of_the_geometric_errors_are_true
     "pallet_on_arm.yaml": [
-        "tests/broken/pallet_on_arm.yaml:13:5: pallets[0].pose: tray lies in the arm's swept region (the arm reaches it "
-        "at θ = -50°; keep it clear of the plate, which reaches 310 mm from the pivot)"],
+        r"tests/broken/pallet_on_arm.yaml:13:5: pallets\[0\].pose: tray lies in the arm's swept region \(the arm reaches "
+        r"it at θ = (-?\d+)°; keep it clear of the plate, which reaches (\d+) mm from the pivot\)"],
     "unreachable_nest.yaml": [
-        "tests/broken/unreachable_nest.yaml:13:5: pallets[0].pose: nest 0 of 'far' (mouth at x = -1.500 m, y = 2.500 m) "
-        "is out of reach: the easiest flight through it needs 1.89 × the arm's top speed"],
+        r"tests/broken/unreachable_nest.yaml:13:5: pallets\[0\].pose: nest 0 of 'far' \(mouth at x = -1.500 m, y = 2.500 m\) "
+        r"is out of reach: the easiest flight through it needs ([0-9.]+) × the arm's top speed"],
     "unknown_names.yaml": [
         "tests/broken/unknown_names.yaml:7:21: feed.sequence[0].pose: part 'block' has no resting pose 'flta' "
         "(did you mean 'flat'? poses: flat)",
@@ -110,12 +112,71 @@ def test_the_broken_suite_is_complete():
     assert sorted(EXPECTED) == sorted(p.name for p in BROKEN.glob("*.yaml"))
 
 
+GEOMETRIC = ("pallet_on_arm.yaml", "unreachable_nest.yaml")  # their lines are patterns: the numbers are checked below
+
+
 @pytest.mark.parametrize("name", sorted(EXPECTED))
 def test_broken_file_gives_its_one_line_errors(capsys, at_root, name):
     code, out, err = run(capsys, "validate", f"tests/broken/{name}")
     assert code == 2
-    assert out.splitlines() == EXPECTED[name]
+    if name in GEOMETRIC:
+        assert len(out.splitlines()) == 1 and re.fullmatch(EXPECTED[name][0], out.strip()), out
+    else:
+        assert out.splitlines() == EXPECTED[name]
     assert "Traceback" not in out + err and "internal error" not in out + err
+
+
+def _overlap(P, Q) -> bool:
+    """Two convex polygons (k, 2) overlap: no edge normal of either separates them (separating axes)."""
+    for poly in (P, Q):
+        edges = np.roll(poly, -1, axis=0) - poly
+        for n in np.column_stack([edges[:, 1], -edges[:, 0]]):
+            a, b = P @ n, Q @ n
+            if a.max() <= b.min() + 1e-12 or b.max() <= a.min() + 1e-12:
+                return False
+    return True
+
+
+def test_the_numbers_of_the_geometric_errors_are_true(capsys, at_root):
+    """The angle at which the arm first meets the tray, and how much faster than the arm can a flight through the
+    far nest must be, checked without the layout checks' own code: by rotating the plate into the tray's
+    rectangles, and with the free-direction minimum speed of a ballistic shot and the model's flight inverse."""
+    from cell.task import load_part, read_layout, throw_model
+    from cell.task.geometry.scene import pallet_body
+
+    _, out, _ = run(capsys, "validate", "tests/broken/pallet_on_arm.yaml")
+    angle, reach = (int(v) for v in re.fullmatch(EXPECTED["pallet_on_arm.yaml"][0], out.strip()).groups())
+    layout = read_layout("tests/broken/pallet_on_arm.yaml")  # the file alone: its geometry is what is wrong
+    a = layout.data.arm
+    assert reach == a.plate.length_mm / 2 + abs(a.pivot_offset_mm)
+    top = (a.thrower_plate.thickness_mm + a.stoppers.height_mm) * 1e-3
+    plate = np.array([[-0.31, -0.006], [0.31, -0.006], [0.31, top], [-0.31, top]])
+    tray = pallet_body(layout.data.pallets[0])
+    pieces = [tray.X_WP.apply(np.array([[x0, y0], [x1, y0], [x1, y1], [x0, y1]])) for x0, x1, y0, y1 in tray.rects]
+
+    def touches(theta_deg):
+        c, s_ = np.cos(np.radians(theta_deg)), np.sin(np.radians(theta_deg))
+        arm = plate @ np.array([[c, s_], [-s_, c]])
+        return any(_overlap(arm, p) for p in pieces)
+
+    first = next(t for t in np.arange(a.theta_min_deg, a.theta_max_deg, 0.05) if touches(t))  # turning up from θ_min
+    assert abs(first - angle) <= 0.5
+
+    _, out, _ = run(capsys, "validate", "tests/broken/unreachable_nest.yaml")
+    ratio = float(re.fullmatch(EXPECTED["unreachable_nest.yaml"][0], out.strip()).group(1))
+    layout = read_layout("tests/broken/unreachable_nest.yaml")
+    model = throw_model(layout, load_part())
+    q = pallet_body(layout.data.pallets[0]).nests[0].X_WN.p
+    g, w_max = 9.81, model.arm.theta_dot_max
+    theta = np.radians(np.linspace(-90, 90, 361))[:, None]
+    rho = np.linspace(model.arm.radius_min, np.hypot(model.arm.radius_max, 0.07), 50)[None, :]
+    px, py = -rho * np.sin(theta), rho * np.cos(theta)  # every release point the arm's CoM positions can have
+    dx, dy = q[0] - px, q[1] - py
+    free = np.sqrt(g * (dy + np.hypot(dx, dy))) / (w_max * rho)  # the least speed of any shot, in any direction
+    assert ratio >= free.min() - 0.01 and ratio > 1.02
+    for phi in np.radians([0, 90, 180, 270]):
+        for ydot in (-4.0, 0.0, 4.0):
+            assert not any(r.feasible for r in model.releases([q[0], q[1], phi, ydot]))
 
 
 def test_several_files_at_once(capsys, at_root):
@@ -146,6 +207,7 @@ def _mutations(text: str, rng: random.Random, n: int):
         yield "\n".join(new) + "\n"
 
 
+@pytest.mark.slow
 def test_no_damaged_file_makes_a_traceback(capsys, tmp_path, monkeypatch):
     rng = random.Random(5)
     for folder in ("parts", "layouts", "tasks"):

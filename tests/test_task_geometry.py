@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import itertools
 import textwrap
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,8 +17,8 @@ from cell.task.files.schema_cell import Placement
 from cell.task.geometry.planar import Pose2, convex_hull, plane_angle, rot2, rot_z
 from cell.task.geometry.scene import build_scene, goal_pose, held_in, placed_on
 from cell.task.geometry.shapes import shape_pieces
+from conftest import ROOT
 
-ROOT = Path(__file__).resolve().parents[1]
 MM = 1e-3
 
 

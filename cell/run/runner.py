@@ -70,7 +70,7 @@ def _run_job(job_path, out, options: RunOptions, force: bool, progress, command_
     t_load = time.perf_counter() - wall0
     out = _log_path(out, job.name, force)
     images = options.images if options.images is not None else len(job.feed) <= IMAGE_GOALS
-    log = McapLog(out, force=force)
+    log = _open_log(out, force)
     logger = RunLogger(log, None, images)
     stages = _Stages(job, options, log, logger, progress, wall0, t_load)
     try:
@@ -96,6 +96,17 @@ def _log_path(out, job_name: str, force: bool) -> Path:
     if out.exists() and not force:
         raise CellInputError(f"{out}: the log exists (use --force to overwrite it)")
     return out
+
+
+def _open_log(out: Path, force: bool) -> McapLog:
+    """The run's log. A signal while it is being created (before it holds anything, so before the ``finally`` that
+    finishes it) leaves no file at all rather than an empty one."""
+    try:
+        return McapLog(out, force=force)
+    except KeyboardInterrupt:
+        if out.is_file() and out.stat().st_size == 0:
+            out.unlink()
+        raise
 
 
 def _start_log(log: McapLog, job, out: Path, options: RunOptions, images: bool, command_line) -> None:

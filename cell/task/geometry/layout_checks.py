@@ -30,6 +30,8 @@ from types import MappingProxyType
 
 import numpy as np
 
+from cell.model.bisection import bisect_edge
+
 from ..files.errors import CellInputError, message
 from ..files.load import fixture_parts, read_layout
 from ..files.marked_yaml import FieldPath
@@ -146,13 +148,25 @@ def clear_of_the_arm(layout: LayoutSpec, bodies: list[Located]) -> Problems:
     """Nothing in the region the arm sweeps through its joint range (the same certified sweep as a flight)."""
     a = arm_model(layout)
     turn = Motion((0.0, 0.0), (0.0, 0.0), (0.0, 0.0), a.theta_min, 1.0, a.theta_max - a.theta_min)
-    report = sweep(arm_sweep_pieces(layout), turn, [b.body for b in bodies])
+    pieces = arm_sweep_pieces(layout)
+    report = sweep(pieces, turn, [b.body for b in bodies])
     for located, got in zip(bodies, report.bodies):
         if got.distance < TOUCH:
-            angle = np.degrees(a.theta_min + got.time)
+            angle = np.degrees(_first_touch(pieces, located.body, a.theta_min, a.theta_min + got.time))
             yield located.where, (f"{located.body.name} lies in the arm's swept region (the arm reaches it at θ = "
                                   f"{angle:.0f}°; keep it clear of the plate, which reaches {_reach(layout):.0f} mm "
                                   f"from the pivot)")
+
+
+def _first_touch(arm_pieces, body: Body, theta_min: float, theta_deepest: float) -> float:
+    """The angle [rad] at which the arm, turning up from ``theta_min``, first touches ``body`` (it is deepest in it at
+    ``theta_deepest``): bisected to 0.01°."""
+    def touches(theta: float) -> bool:
+        return static_distance([Pose2(0.0, 0.0, theta).apply(p) for p in arm_pieces], body.pieces) < TOUCH
+
+    if touches(theta_min):
+        return theta_min
+    return bisect_edge(touches, theta_min, theta_deepest, tol=np.radians(0.01))[0]
 
 
 def no_overlaps(layout: LayoutSpec, bodies: list[Located]) -> Problems:
