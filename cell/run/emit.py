@@ -29,6 +29,8 @@ import time
 
 import numpy as np
 
+from cell.json_numbers import finite_or_none as _num
+from cell.learn.virtual_goal import state_dict as _z
 from cell.log import foxglove as fx
 from cell.model import frames
 from cell.model.flight import flight_states
@@ -41,16 +43,6 @@ from .render import Renderer, arm_polygon
 GAP_S = 0.2  # s of run clock between two throws
 TF_EVERY = 8  # plant steps between frame transforms (250 Hz at 0.5 ms)
 GRASP_EVERY = 4  # plant steps between grasp samples (500 Hz)
-
-
-def _z(z) -> dict | None:
-    if z is None or not np.all(np.isfinite(z)):
-        return None
-    return {"x": float(z[0]), "y": float(z[1]), "phi": float(z[2]), "ydot": float(z[3])}
-
-
-def _num(x) -> float | None:
-    return float(x) if x is not None and np.isfinite(x) else None
 
 
 class RunLogger:

@@ -17,6 +17,8 @@ from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict
 
 from cell.limits import MAX_NUMBER, MIN_NUMBER
 
+from .axes import perpendicular_to
+
 
 class FieldError(ValueError):
     """A validation failure that names the field it is about.
@@ -93,3 +95,20 @@ def format_number(x: float) -> str:
     """A number as the user would write it: ``90``, not ``90.0`` (strict floats turn ints into floats)."""
     x = float(x)
     return str(int(x)) if x.is_integer() and abs(x) < 1e15 else repr(x)
+
+
+def unique_names(items, noun: str, field: str) -> None:
+    """Raise the FieldError of the first item whose ``name`` an earlier one has (``noun``: what messages call it,
+    ``field``: the list's key, for the ``also field[i]`` that points at the first)."""
+    seen: dict[str, int] = {}
+    for i, item in enumerate(items or ()):
+        if item.name in seen:
+            raise FieldError((i, "name"), f"duplicate {noun} name {item.name!r} (also {field}[{seen[item.name]}])")
+        seen[item.name] = i
+
+
+def perpendicular(down: str, other: str, field: str) -> None:
+    """Raise the FieldError of an axis ``other`` (the key ``field``) that is not perpendicular to ``down``."""
+    if down[1] == other[1]:
+        allowed = ", ".join(perpendicular_to(down))
+        raise FieldError((field,), f"must be perpendicular to down ({down}): one of {allowed}")

@@ -17,9 +17,9 @@ from typing import Literal
 from pydantic import BaseModel, Field, field_validator, model_validator
 from pydantic.json_schema import models_json_schema
 
-from .axes import Axis, perpendicular_to
-from .fields import FieldError, FileModel, Name, Number, Positive, Text, exactly_one, raise_all
-from .fields import format_number as _num
+from .axes import Axis
+from .fields import (FieldError, FileModel, Name, Number, Positive, Text, exactly_one, format_number as _num, perpendicular,
+                     raise_all, unique_names)
 from .schema_cell import Conveyor, Fixture, Landing, Obstacle, Pallet
 from .schema_job import JobFile
 from .schema_plant import Plant
@@ -68,9 +68,7 @@ class RestingPose(FileModel):
 
     @model_validator(mode="after")
     def _perpendicular(self) -> RestingPose:
-        if self.down[1] == self.outward[1]:
-            allowed = ", ".join(perpendicular_to(self.down))
-            raise FieldError(("outward",), f"must be perpendicular to down ({self.down}): one of {allowed}")
+        perpendicular(self.down, self.outward, "outward")
         return self
 
 
@@ -103,23 +101,13 @@ class PartFile(FileModel):
     @field_validator("markers")
     @classmethod
     def _unique_markers(cls, markers: tuple[Marker, ...] | None) -> tuple[Marker, ...] | None:
-        seen: dict[str, int] = {}
-        for i, marker in enumerate(markers or ()):
-            if marker.name in seen:
-                raise FieldError((i, "name"), f"duplicate marker name {marker.name!r} (also markers[{seen[marker.name]}])")
-            seen[marker.name] = i
+        unique_names(markers, "marker", "markers")
         return markers
 
     @field_validator("resting_poses")
     @classmethod
     def _unique_names(cls, poses: tuple[RestingPose, ...]) -> tuple[RestingPose, ...]:
-        seen: dict[str, int] = {}
-        for i, pose in enumerate(poses):
-            if pose.name in seen:
-                raise FieldError(
-                    (i, "name"), f"duplicate pose name {pose.name!r} (also resting_poses[{seen[pose.name]}])"
-                )
-            seen[pose.name] = i
+        unique_names(poses, "pose", "resting_poses")
         return poses
 
     @model_validator(mode="after")

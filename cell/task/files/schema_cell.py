@@ -18,9 +18,8 @@ from pydantic import Field, Strict, model_validator
 
 from cell.limits import MAX_COUNT
 
-from .axes import Axis, perpendicular_to
-from .fields import FieldError, FileModel, Name, Number, Positive, Text, raise_all
-from .fields import format_number as _num
+from .axes import Axis
+from .fields import FieldError, FileModel, Name, Number, Positive, Text, format_number as _num, perpendicular, raise_all
 
 Count = Annotated[int, Strict(), Field(ge=1, le=MAX_COUNT)]  # le: 10^9 nests would fill the memory
 
@@ -41,9 +40,7 @@ class Orientation(FileModel):
 
     @model_validator(mode="after")
     def _perpendicular(self) -> Orientation:
-        if self.down[1] == self.along[1]:
-            allowed = ", ".join(perpendicular_to(self.down))
-            raise FieldError(("along",), f"must be perpendicular to down ({self.down}): one of {allowed}")
+        perpendicular(self.down, self.along, "along")
         return self
 
 

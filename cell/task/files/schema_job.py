@@ -19,7 +19,7 @@ from pydantic import Field, Strict, field_validator, model_validator
 
 from cell.limits import MAX_SEED
 
-from .fields import FieldError, FileModel, Name, Number, Positive, Text, exactly_one, raise_all
+from .fields import FieldError, FileModel, Name, Number, Positive, Text, exactly_one, raise_all, unique_names
 from .schema_cell import Count, Placement
 
 YdotWord = Literal["apex", "clear", "vertical"]
@@ -120,11 +120,7 @@ class JobFile(FileModel):
     @field_validator("assemble")
     @classmethod
     def _unique_steps(cls, steps: tuple[AssembleStep, ...] | None) -> tuple[AssembleStep, ...] | None:
-        seen: dict[str, int] = {}
-        for i, step in enumerate(steps or ()):
-            if step.name in seen:
-                raise FieldError((i, "name"), f"duplicate step name {step.name!r} (also assemble[{seen[step.name]}])")
-            seen[step.name] = i
+        unique_names(steps, "step", "assemble")
         return steps
 
     @model_validator(mode="after")

@@ -10,8 +10,7 @@ from typing import Annotated
 
 from pydantic import Field, Strict, model_validator
 
-from .fields import FieldError, FileModel, Number
-from .fields import format_number as _num
+from .fields import FieldError, FileModel, Number, format_number as _num
 
 
 class PlantTracking(FileModel):

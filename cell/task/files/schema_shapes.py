@@ -10,8 +10,7 @@ from __future__ import annotations
 
 from pydantic import Field, model_validator
 
-from .fields import FieldError, FileModel, Positive, raise_all
-from .fields import format_number as _num
+from .fields import FieldError, FileModel, Positive, format_number as _num, raise_all
 
 
 class HShape(FileModel):
