@@ -2,20 +2,12 @@
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 
+from ..json_numbers import finite_or_none as _num
 from ..model import GROUPS, ThrowModel
 from .result import PlanResult, display
-
-
-def _num(value) -> float | None:
-    """JSON has no NaN or Infinity: non-finite numbers become null."""
-    if value is None:
-        return None
-    value = float(value)
-    return value if math.isfinite(value) else None
 
 
 def plan_to_dict(result: PlanResult, model: ThrowModel, wall_clock: bool = True) -> dict:

@@ -6,15 +6,9 @@ import math
 
 import numpy as np
 
+from cell.json_numbers import finite_or_none as _num
+
 from .compiler import CompiledJob, ThrowGoal
-
-
-def _num(x) -> float | None:
-    """A finite float, or None (JSON has no inf or NaN)."""
-    if x is None:
-        return None
-    x = float(x)
-    return x if math.isfinite(x) else None
 
 
 def goal_to_dict(g: ThrowGoal) -> dict:
