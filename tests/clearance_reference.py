@@ -1,7 +1,7 @@
 """The clearance sweep as it was before issue 14: one polygon pair at a time — the slow reference.
 
 Kept verbatim (only the imports changed) so that ``tests/test_clearance_fast.py`` can check the batched
-geometry of :mod:`cell.task.clearance` and :mod:`cell.task.polygons` against it, distance for distance
+geometry of :mod:`cell.task.geometry.clearance` and :mod:`cell.task.geometry.polygons` against it, distance for distance
 and body for body, on random flights.
 """
 
@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from cell.task.clearance import FAR_M, REL_TOL, TOL_M, BROAD_SEGMENTS, Body, BodyClearance, ClearanceReport, Motion
+from cell.task.geometry.clearance import FAR_M, REL_TOL, TOL_M, BROAD_SEGMENTS, Body, BodyClearance, ClearanceReport, Motion
 
 
 # --------------------------------------------------------------------------- signed distance

@@ -42,6 +42,7 @@ def test_noise_free_frames_give_the_flight_exactly():
     np.testing.assert_allclose(frame_poses(frames(np.random.default_rng(0)))[:, 2], truth(np.arange(0.030, T_F + 1e-9, 0.001))[:, 2], atol=1e-12)
 
 
+@pytest.mark.slow
 def test_the_fit_is_within_its_standard_error():
     """Over many seeds the errors, in units of the reported standard error, are standard normal."""
     scores, residuals = [], []
@@ -74,7 +75,7 @@ def test_the_camera_samples_the_plant_at_its_rate_in_its_window():
     from cell.plan import plan
     from cell.sim.plant import Plant
     from cell.task import load_layout, load_part, throw_model
-    from cell.task.files.load import part_body, plant_spec
+    from cell.sim.settings import part_body, plant_spec
 
     from conftest import PAPER_GOAL
 

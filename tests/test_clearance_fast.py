@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import clearance_reference as ref
-from cell.task.clearance import Body, Motion, signed_distance, static_distance, sweep
-from cell.task.planar import convex_hull, rectangle
+from cell.task.geometry.clearance import Body, Motion, signed_distance, static_distance, sweep
+from cell.task.geometry.planar import convex_hull, rectangle
 
 SAME = 1e-12  # m: the two compute the same formula; in practice they agree to the last bit
 

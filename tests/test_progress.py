@@ -8,8 +8,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-from cell.task.compile import compile_job
-from cell.task.job import load_job
+from cell.task.compile.compiler import compile_job
+from cell.task.compile.job import load_job
 
 ROOT = Path(__file__).resolve().parents[1]
 JOB = ROOT / "tasks" / "paper_throw.yaml"

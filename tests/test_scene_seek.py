@@ -21,7 +21,7 @@ from cell.log.read import iter_log
 from cell.model import frames
 from cell.run import RunOptions, run_job
 from cell.run.scene3d import static_bodies
-from cell.task.job import load_job
+from cell.task.compile.job import load_job
 
 ROOT = Path(__file__).resolve().parents[1]
 SEEKS = {"sort_three": (1.0, 5.0, 9.0), "assemble_ht": (1.0, 5.0, 8.0)}

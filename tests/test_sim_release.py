@@ -19,7 +19,7 @@ from cell.run.sim_thrower import command_from_plan
 from cell.plan import plan
 from cell.sim.plant import Plant
 from cell.task import load_layout, load_part, throw_model
-from cell.task.files.load import part_body, plant_spec
+from cell.sim.settings import part_body, plant_spec
 
 from conftest import PAPER_GOAL
 
@@ -89,6 +89,7 @@ def bearing():
     return record, spec, body
 
 
+@pytest.mark.slow
 def test_the_stopper_push_matches_an_independent_rigid_body_model(bearing):
     record, spec, body = bearing
     i = record.release_index

@@ -14,11 +14,18 @@ import time
 T0 = time.perf_counter()
 
 
+def _plan_to_dict():
+    try:  # after issue 13
+        from cell.plan.output import plan_to_dict
+    except ImportError:  # the base
+        from cell.plan.report import plan_to_dict
+    return plan_to_dict
+
+
 def compile_(job_path: str) -> dict:
     from cell.blas import one_blas_thread
     from cell.plan import reset_caches
-    from cell.task.compile import compile_job
-    from cell.task.job import load_job
+    from cell.task import compile_job, load_job  # the same names before and after issue 13's layering
 
     t_import = time.perf_counter() - T0
     job = load_job(job_path)
@@ -50,7 +57,7 @@ def plans(goals_json: str, repeats: str) -> dict:
     from cell.blas import one_blas_thread
     from cell.plan import plan_convex
     from cell.plan.convex import ConvexOptions
-    from cell.task.load import load_layout, load_part, throw_model
+    from cell.task import load_layout, load_part, throw_model
 
     model = throw_model(load_layout(), load_part())
     goals = json.loads(open(goals_json).read())["goals"]
@@ -77,16 +84,18 @@ def plan_split() -> dict:
     t = time.perf_counter()
     import cell.cli  # noqa: F401
     import cell.plan  # noqa: F401  (what `plan` imports when it runs)
-    import cell.plan.report  # noqa: F401
-    import cell.task.load  # noqa: F401
+    import cell.task  # noqa: F401
+    _plan_to_dict()
+    cell.task.throw_model  # noqa: B018  (the loading side of `cell plan`, in either layout of the package)
     t_import = time.perf_counter() - t
     import numpy as np
 
     from cell.blas import one_blas_thread
     from cell.plan import plan_convex
     from cell.plan.convex import ConvexOptions
-    from cell.plan.report import plan_to_dict
-    from cell.task.load import load_layout, load_part, throw_model
+    from cell.task import load_layout, load_part, throw_model
+
+    plan_to_dict = _plan_to_dict()
 
     t = time.perf_counter()
     model = throw_model(load_layout(), load_part())

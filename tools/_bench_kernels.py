@@ -7,7 +7,7 @@ one call takes, whether the numbers agree with the reference (the one-pair code 
 ``tests/clearance_reference.py``), and what it cannot do.
 
 * reference  — one polygon pair at a time, numpy (the code before issue 14)
-* numpy      — :func:`cell.task.polygons.signed_distances`, every pair at every instant in one batch (ours)
+* numpy      — :func:`cell.task.geometry.polygons.signed_distances`, every pair at every instant in one batch (ours)
 * numba      — the same formula as loops compiled by numba (``@njit``; its compile time is shown apart)
 * shapely 2  — ``shapely.distance`` on arrays of polygons (vectorised GEOS): Euclidean distance only, 0 when
                overlapping (no penetration depth)
@@ -29,7 +29,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def workload(n: int = 32, seed: int = 3):
     """(part pieces, body pieces, p (n, 2), φ (n,)): the block flying past and into a pallet."""
-    from cell.task.planar import rectangle
+    from cell.task.geometry.planar import rectangle
 
     block = (rectangle(-0.03, 0.03, -0.0075, 0.0075),)
     pallet = (rectangle(0.0, 0.1, 0.0, 0.01), rectangle(0.0, 0.01, 0.01, 0.05), rectangle(0.09, 0.1, 0.01, 0.05),
@@ -54,7 +54,7 @@ def _reference(part, body, p, phi):
 
 
 def _numpy(part, body, p, phi):
-    from cell.task.polygons import Polygons, signed_distances
+    from cell.task.geometry.polygons import Polygons, signed_distances
 
     P, Qn = Polygons.of(part), Polygons.of(body).repeated(len(p))
 
@@ -123,7 +123,7 @@ def _pack(pieces):
 def _shapely(part, body, p, phi):
     import shapely
 
-    from cell.task.clearance import place
+    from cell.task.geometry.clearance import place
 
     target = shapely.MultiPolygon([shapely.Polygon(q) for q in body])
 

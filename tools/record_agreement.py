@@ -34,7 +34,7 @@ JOBS = ("paper_throw", "sort_three", "assemble_ht")
 
 
 def default_model():
-    from cell.task.load import load_layout, load_part, throw_model
+    from cell.task import load_layout, load_part, throw_model
 
     return throw_model(load_layout(), load_part())
 
@@ -90,9 +90,11 @@ def windows_record(model, z) -> dict:
 
 def job_record(name: str) -> dict:
     from cell.plan import reset_caches
-    from cell.task.compile import compile_job
-    from cell.task.job import load_job
-    from cell.task.report import job_to_dict
+    from cell.task import compile_job, load_job
+    try:  # after issue 13
+        from cell.task.compile.output import job_to_dict
+    except ImportError:  # the base
+        from cell.task.report import job_to_dict
 
     reset_caches()
     d = job_to_dict(compile_job(load_job(ROOT / "tasks" / f"{name}.yaml")))

@@ -8,6 +8,7 @@ import math
 from ..limits import MAX_ARGUMENT, MAX_SEED
 
 EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERNAL = 0, 1, 2, 3
+EXIT_INTERRUPTED = 130  # 128 + SIGINT, as a shell reports a process Ctrl-C ended
 FILE_KINDS = ("part", "layout", "job", "ranges")  # = cell.task.validate.KINDS, without importing the schemas
 
 
@@ -66,7 +67,7 @@ def add_cell_arguments(p: argparse.ArgumentParser) -> None:
 
 def load_cell(args):
     """(layout spec, part spec, ThrowModel) from --cell/--part/--pose; raises CellInputError."""
-    from ..task.files.load import DEFAULT_LAYOUT, DEFAULT_PART, load_layout, load_part, throw_model
+    from ..task import DEFAULT_LAYOUT, DEFAULT_PART, load_layout, load_part, throw_model
 
     layout = load_layout(args.cell or DEFAULT_LAYOUT)
     part = load_part(args.part or DEFAULT_PART)

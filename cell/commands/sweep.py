@@ -6,9 +6,7 @@ import json
 import math
 import sys
 
-from .common import EXIT_FAILED, EXIT_OK, positive_int, seed
-
-EXIT_INTERRUPTED = 130
+from .common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, positive_int, seed
 
 
 def add_parser(sub) -> None:
@@ -88,7 +86,7 @@ def run(args) -> int:
     from ..log import interrupts_between_records
     from ..run.runner import DEFAULT_JOB
     from ..sweep import run_sweep
-    from ..task.files.schema_ranges import load_ranges
+    from ..task import load_ranges
 
     ranges = load_ranges(args.ranges)
     with interrupts_between_records(), _Progress(sys.stderr.isatty() and not args.json) as progress:

@@ -47,6 +47,8 @@ import time
 
 import numpy as np
 
+from cell.json_numbers import finite_or_none as _num
+from cell.learn.virtual_goal import state_dict as _z
 from cell.log import foxglove as fx
 from cell.model import frames
 from cell.model.flight import flight_states
@@ -61,16 +63,6 @@ TF_EVERY = 8  # plant steps between frame transforms (250 Hz at 0.5 ms)
 GRASP_EVERY = 4  # plant steps between grasp samples (500 Hz)
 SCENE_CELL, SCENE_ARM, SCENE_PARTS, SCENE_FLIGHTS = "/scene/cell", "/scene/arm", "/scene/parts", "/scene/flights"
 PLANNED, FITTED, TRUE = (0.2, 0.4, 1.0, 1.0), (0.1, 0.7, 0.2, 1.0), (0.9, 0.3, 0.1, 0.8)  # flight colours
-
-
-def _z(z) -> dict | None:
-    if z is None or not np.all(np.isfinite(z)):
-        return None
-    return {"x": float(z[0]), "y": float(z[1]), "phi": float(z[2]), "ydot": float(z[3])}
-
-
-def _num(x) -> float | None:
-    return float(x) if x is not None and np.isfinite(x) else None
 
 
 def _coefs(c) -> list[float] | None:

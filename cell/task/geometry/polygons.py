@@ -1,6 +1,6 @@
 """Unions of convex polygons as padded arrays, and their signed distances in one batched operation.
 
-The clearance sweep (:mod:`cell.task.clearance`) asks for the distance between
+The clearance sweep (:mod:`cell.task.geometry.clearance`) asks for the distance between
 the part (a few convex pieces) and a body (a few convex pieces) at many
 instants, for many bodies at once. One polygon pair at a time, the cost is
 Python and numpy call overhead, not arithmetic; here every piece of the part
