@@ -112,17 +112,21 @@ def test_concave_parts_are_unions_of_boxes():
     np.testing.assert_allclose(only.half_extents, [0.03, 0.015, 0.015])
 
 
-def test_a_slanted_concave_part_is_refused(paper_cell):
+def test_a_slanted_concave_part_is_decomposed_and_a_convex_one_is_its_hull(paper_cell):
     body = paper_cell.body
     star = trimesh.creation.box(extents=[0.06, 0.03, 0.03])
     v = star.vertices.copy()
     v[np.argmax(v[:, 0] + v[:, 1] + v[:, 2])] *= 0.3  # push one corner in: concave, slanted faces
-    dented = dataclasses.replace(body, vertices=v, faces=star.faces)
-    with pytest.raises(ValueError, match="concave"):
-        collision_pieces(dented)
+    dented = dataclasses.replace(body, vertices=v, faces=star.faces, pieces=None)
+    kind, pieces = collision_pieces(dented)
+    assert kind == "hulls" and len(pieces) > 1  # CoACD's pieces, not the hull (which would fill the dent)
+    from cell.task.files.pieces_error import measure
+
+    error = measure(trimesh.Trimesh(v, star.faces), tuple(pieces))
+    assert error.uncovered_m < 5e-5 and error.hausdorff_m < 1e-3
     wedge = trimesh.creation.cone(radius=0.02, height=0.03, sections=8)  # convex, slanted: its hull
-    kind, _ = collision_pieces(dataclasses.replace(body, vertices=wedge.vertices, faces=wedge.faces))
-    assert kind == "hull"
+    kind, pieces = collision_pieces(dataclasses.replace(body, vertices=wedge.vertices, faces=wedge.faces, pieces=None))
+    assert kind == "hulls" and len(pieces) == 1
 
 
 def test_default_markers_are_the_corners_facing_the_camera(paper_cell):

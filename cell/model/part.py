@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 import trimesh
 
-from .tolerances import TOL
+from .support import support
 
 
 @dataclass(frozen=True)
@@ -56,8 +56,10 @@ def resting_geometry(mesh: trimesh.Trimesh, mass: float, R_AP: np.ndarray) -> Re
     R_AP : (3, 3) float — rotation of the part frame P in the arm frame A
         (columns: P's axes expressed in u, v, w).
 
-    The resting face is the lowest face of the convex hull in the pose; A and
-    B are the extreme hull vertices of that face along u.
+    The resting face is the lowest face of the convex hull in the pose
+    (:func:`~cell.model.support.support`); A and B are its extreme vertices
+    along u. Raises ValueError, with the reason, when no face points down
+    (a vertex or an edge does) or the centre of mass is not above the face.
     """
     if not mesh.is_volume:
         raise ValueError("mesh is not a closed, consistently oriented volume")
@@ -75,13 +77,15 @@ def resting_geometry(mesh: trimesh.Trimesh, mass: float, R_AP: np.ndarray) -> Re
     inertia_w = float(I_A[2, 2])
 
     hull_A = (R_AP @ (mesh.convex_hull.vertices - com_P).T).T
-    v_min = hull_A[:, 1].min()
-    on_face = hull_A[:, 1] <= v_min + TOL.resting_face_m
-    u_face = hull_A[on_face, 0]
-    l_A = float(u_face.max())
-    l_B = float(-u_face.min())
-    if l_A <= 0 or l_B <= 0:
+    rest = support(hull_A)
+    no_face = rest.no_face_reason()
+    if no_face:
+        raise ValueError(no_face)
+    l_A, l_B = rest.u_range[1], -rest.u_range[0]
+    if rest.margin <= 0 or l_A <= 0 or l_B <= 0:
+        outside = max(-rest.margin, 0.0)
         raise ValueError(
-            "the centre of mass is not above the resting face in this pose: the part would tip over"
+            "the centre of mass is not above the resting face in this pose: the part would tip over "
+            f"(it lies {outside * 1e3:.1f} mm outside the face)"
         )
-    return RestingGeometry(mass=float(mass), inertia=inertia_w, height=float(-v_min), l_A=l_A, l_B=l_B)
+    return RestingGeometry(mass=float(mass), inertia=inertia_w, height=rest.height, l_A=l_A, l_B=l_B)

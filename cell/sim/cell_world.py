@@ -29,7 +29,7 @@ from cell.model import frames
 from .part import collision_pieces
 from .record import PartOnArm
 from .spec import PartBody, PlantSpec
-from .world import LINK_NAMES, World, pybullet
+from .world import LINK_NAMES, World, collision_shape, pybullet
 
 
 @dataclass(frozen=True)
@@ -91,16 +91,9 @@ def true_inertia(spec: PlantSpec, part: PartBody) -> tuple[float, np.ndarray, np
 
 
 def part_shape(client, part: PartBody) -> int:
-    """A PyBullet collision shape of the part about its CoM (boxes, or its hull), as :class:`World` builds it."""
+    """A PyBullet collision shape of the part about its CoM, as :class:`World` builds it."""
     kind, pieces = collision_pieces(part)
-    if kind == "boxes":
-        halves = [list(b.half_extents) for b in pieces]
-        centers = [list(b.center - part.com) for b in pieces]
-        if len(halves) == 1:
-            return client.createCollisionShape(pybullet.GEOM_BOX, halfExtents=halves[0], collisionFramePosition=centers[0])
-        return client.createCollisionShapeArray([pybullet.GEOM_BOX] * len(halves), halfExtents=halves,
-                                                collisionFramePositions=centers)
-    return client.createCollisionShape(pybullet.GEOM_MESH, vertices=(pieces[0] - part.com).tolist())
+    return collision_shape(client, part, kind, pieces)
 
 
 class CellWorld(World):
@@ -168,6 +161,8 @@ class CellWorld(World):
             baseInertialFrameOrientation=list(frames.quaternion_from_matrix(R_PI)),
         )
         kwargs = self._contact_kwargs()
+        if collision_pieces(placed.part)[0] == "hulls":
+            kwargs.update(collisionMargin=0.0)  # as the thrown part (cell.sim.part)
         if placed.dynamic:
             kwargs.update(mass=mass, localInertiaDiagonal=list(diagonal), linearDamping=0.0, angularDamping=0.0)
         p.changeDynamics(bid, -1, **kwargs)

@@ -1,21 +1,32 @@
-"""How the plant represents a part: collision shapes from its mesh, and the camera's markers.
+"""How the plant represents a part: collision shapes from its convex pieces, where the stoppers go, the markers.
 
-A moving concave mesh collides in PyBullet as its convex hull, so a concave
-part (the H and T of the paper) must be a union of convex pieces. Parts with
-axis-aligned faces are decomposed exactly into boxes (:func:`box_union`);
-other convex parts use their hull; other concave parts are refused.
+A moving concave mesh collides in PyBullet as its convex hull, so a part is
+built from its convex pieces — the same pieces the compiler sweeps
+(:mod:`cell.task.files.pieces`, carried by :class:`~cell.sim.spec.PartBody`):
+boxes as PyBullet boxes, other pieces as convex meshes with no collision
+margin (PyBullet pads a convex mesh by 1 mm by default: a hull part would
+sit 1 mm high and reach 1 mm into the stopper 0.1 mm from it, which then
+shoots it off the plate), several pieces as one compound shape loaded from an
+OBJ with one object per piece (PyBullet makes each object a hull; it takes
+vertices from Python for one hull only).
 """
 
 from __future__ import annotations
 
+import atexit
+import hashlib
+import shutil
+import tempfile
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from .spec import PartBody
+from cell.task.files import box_union as _exact
+from cell.task.files.box_union import winding_number  # noqa: F401  (here since issue 13; now in the files layer)
+from cell.task.files.decompose import convex_pieces
 
-_AXIS_TOL = 1e-9  # a face normal within this of an axis is axis-aligned
-_COORD_TOL = 1e-9  # m: vertex coordinates closer than this are the same grid line
+from .spec import PartBody
 
 
 @dataclass(frozen=True)
@@ -26,100 +37,101 @@ class Box:
     half_extents: np.ndarray
 
 
-def winding_number(points, vertices, faces) -> np.ndarray:
-    """(m,) generalised winding number of a closed mesh at ``points`` (m, 3): 1 inside, 0 outside.
-
-    Sum of the solid angles of the triangles seen from each point over 4π
-    (Van Oosterom & Strackee), so no ray casting library is needed.
-    """
-    points = np.atleast_2d(np.asarray(points, float))
-    tri = np.asarray(vertices, float)[np.asarray(faces)]  # (f, 3, 3)
-    a = tri[None, :, 0, :] - points[:, None, :]
-    b = tri[None, :, 1, :] - points[:, None, :]
-    c = tri[None, :, 2, :] - points[:, None, :]
-    la, lb, lc = (np.linalg.norm(x, axis=-1) for x in (a, b, c))
-    numerator = np.einsum("mfi,mfi->mf", a, np.cross(b, c))
-    denominator = (
-        la * lb * lc
-        + np.einsum("mfi,mfi->mf", a, b) * lc
-        + np.einsum("mfi,mfi->mf", b, c) * la
-        + np.einsum("mfi,mfi->mf", c, a) * lb
-    )
-    return (2.0 * np.arctan2(numerator, denominator)).sum(axis=1) / (4.0 * np.pi)
-
-
-def _grid_lines(values) -> np.ndarray:
-    values = np.sort(np.asarray(values, float))
-    keep = np.concatenate([[True], np.diff(values) > _COORD_TOL])
-    return values[keep]
-
-
 def box_union(vertices, faces) -> list[Box] | None:
-    """The mesh as a union of disjoint axis-aligned boxes, or None if it has a slanted face.
-
-    The vertices' coordinates cut space into a grid; the cells inside the mesh
-    (by winding number at their centres) are merged greedily along x, then y,
-    then z. Exact for any rectilinear solid (box, H, T, L ...).
-    """
-    vertices = np.asarray(vertices, float)
-    faces = np.asarray(faces)
-    tri = vertices[faces]
-    normals = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
-    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
-    if np.any(np.abs(np.abs(normals).max(axis=1) - 1.0) > _AXIS_TOL):
+    """The mesh as disjoint axis-aligned :class:`Box` es, or None (:func:`cell.task.files.box_union.box_union`)."""
+    boxes = _exact.box_union(vertices, faces)
+    if boxes is None:
         return None
-    lines = [_grid_lines(vertices[:, k]) for k in range(3)]
-    centers = [0.5 * (g[1:] + g[:-1]) for g in lines]
-    X, Y, Z = np.meshgrid(*centers, indexing="ij")
-    cells = np.stack([X.ravel(), Y.ravel(), Z.ravel()], axis=1)
-    inside = (winding_number(cells, vertices, faces) > 0.5).reshape(X.shape)
-    free = inside.copy()
-    boxes = []
-    nx, ny, nz = inside.shape
-    for i, j, k in zip(*np.nonzero(inside)):
-        if not free[i, j, k]:
-            continue
-        i1 = i + 1
-        while i1 < nx and free[i1, j, k]:
-            i1 += 1
-        j1 = j + 1
-        while j1 < ny and free[i:i1, j1, k].all():
-            j1 += 1
-        k1 = k + 1
-        while k1 < nz and free[i:i1, j:j1, k1].all():
-            k1 += 1
-        free[i:i1, j:j1, k:k1] = False
-        lo = np.array([lines[0][i], lines[1][j], lines[2][k]])
-        hi = np.array([lines[0][i1], lines[1][j1], lines[2][k1]])
-        boxes.append(Box(center=0.5 * (lo + hi), half_extents=0.5 * (hi - lo)))
-    return boxes
+    return [Box(center=0.5 * (lo + hi), half_extents=0.5 * (hi - lo)) for lo, hi in boxes]
+
+
+def pieces_of(part: PartBody) -> tuple[tuple[np.ndarray, ...], bool]:
+    """(convex pieces (n_i, 3) in P [m], whether every one is an axis-aligned box) of the part."""
+    if part.pieces is not None:
+        return tuple(np.asarray(p, float) for p in part.pieces), part.pieces_are_boxes
+    import trimesh
+
+    decomposed = convex_pieces(trimesh.Trimesh(part.vertices, part.faces, process=False))
+    return decomposed.vertices, decomposed.boxes
 
 
 def collision_pieces(part: PartBody) -> tuple[str, list]:
     """The plant's collision representation of a part, in P.
 
-    Returns ``("boxes", [Box, ...])`` for rectilinear parts and ``("hull", [(n, 3)
-    vertices])`` for other convex parts. Raises ValueError for a concave part
-    with slanted faces (it would collide as its hull).
+    Returns ``("boxes", [Box, ...])`` when every piece is an axis-aligned box, else ``("hulls", [(n, 3)
+    vertices, ...])``.
     """
-    boxes = box_union(part.vertices, part.faces)
+    pieces, boxes = pieces_of(part)
     if boxes:
-        return "boxes", boxes
+        out = []
+        for p in pieces:
+            lo, hi = p.min(axis=0), p.max(axis=0)
+            out.append(Box(center=0.5 * (lo + hi), half_extents=0.5 * (hi - lo)))
+        return "boxes", out
+    return "hulls", list(pieces)
+
+
+_OBJ_DIR: Path | None = None
+
+
+def pieces_obj(pieces, com) -> str:
+    """An OBJ file (one object per convex piece, about the CoM) for PyBullet to load as a compound of hulls.
+
+    Named by its content, in a folder of this process removed at exit: PyBullet may cache a file by name.
+    """
+    global _OBJ_DIR
+    lines = []
+    base = 1
     from scipy.spatial import ConvexHull
 
-    hull = ConvexHull(part.vertices)
-    volume = _mesh_volume(part.vertices, part.faces)
-    if abs(hull.volume - volume) > 1e-6 * hull.volume:
-        raise ValueError(
-            f"part {part.name!r} is concave with slanted faces: the plant can only build concave parts "
-            "from axis-aligned boxes (a concave mesh would collide as its convex hull)"
-        )
-    return "hull", [part.vertices[hull.vertices]]
+    for k, piece in enumerate(pieces):
+        v = np.asarray(piece, float) - com
+        hull = ConvexHull(v)
+        lines.append(f"o piece{k}")
+        lines += [f"v {x!r} {y!r} {z!r}" for x, y, z in v.tolist()]  # tolist: Python floats, whose repr is exact
+        lines += [f"f {a + base} {b + base} {c + base}" for a, b, c in hull.simplices]
+        base += len(v)
+    text = "\n".join(lines) + "\n"
+    if _OBJ_DIR is None:
+        _OBJ_DIR = Path(tempfile.mkdtemp(prefix="cell-pieces-"))
+        atexit.register(shutil.rmtree, _OBJ_DIR, True)
+    path = _OBJ_DIR / f"{hashlib.sha256(text.encode()).hexdigest()[:20]}.obj"
+    if not path.exists():
+        tmp = path.with_suffix(".tmp")
+        tmp.write_text(text)
+        tmp.replace(path)
+    return str(path)
 
 
-def _mesh_volume(vertices, faces) -> float:
-    tri = np.asarray(vertices, float)[np.asarray(faces)]
-    return float(np.einsum("fi,fi->f", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0)
+def stopper_reach(part: PartBody, band: float) -> tuple[float, float]:
+    """(u_min, u_max) [m] of the part about its CoM along the arm, within ``band`` above the plate.
+
+    The stoppers stand beside the part up to their height: a part that overhangs its resting face (a hexagonal
+    prism on a side, a chamfered block) must find them beside its widest point in that band, not at A and B.
+    """
+    pieces, _ = pieces_of(part)
+    v_plate = -part.resting.height
+    lo, hi = np.inf, -np.inf
+    from scipy.spatial import ConvexHull
+
+    for piece in pieces:
+        a = (part.R_AP @ (np.asarray(piece, float) - part.com).T).T  # (u, v, w) about the CoM
+        if a[:, 1].min() > v_plate + band:
+            continue
+        hull = ConvexHull(a)
+        pts = [a[(a[:, 1] >= v_plate - 1e-12) & (a[:, 1] <= v_plate + band)]]
+        edges = np.vstack([hull.simplices[:, [0, 1]], hull.simplices[:, [1, 2]], hull.simplices[:, [2, 0]]])
+        p, q = a[edges[:, 0]], a[edges[:, 1]]
+        for level in (v_plate, v_plate + band):  # where the hull's edges cross the band's two planes
+            dv = q[:, 1] - p[:, 1]
+            with np.errstate(divide="ignore", invalid="ignore"):
+                t = (level - p[:, 1]) / dv
+            cross = (dv != 0) & (t >= 0) & (t <= 1)
+            pts.append(p[cross] + t[cross, None] * (q[cross] - p[cross]))
+        pts = np.vstack(pts)
+        if len(pts):
+            lo, hi = min(lo, float(pts[:, 0].min())), max(hi, float(pts[:, 0].max()))
+    return min(lo, -part.resting.l_B), max(hi, part.resting.l_A)
 
 
 def marker_positions(part: PartBody) -> np.ndarray:

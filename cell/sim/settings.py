@@ -93,4 +93,6 @@ def part_body(part: PartSpec, pose: str | None = None) -> sim.PartBody:
         resting=part.geometry(rest.name),
         markers=None if markers is None else np.array([m.position_mm for m in markers], float) * MM,
         marker_names=() if markers is None else tuple(m.name for m in markers),
+        pieces=None if part.pieces is None else tuple(np.array(v, float) for v in part.pieces.vertices),
+        pieces_are_boxes=part.pieces is not None and part.pieces.boxes,
     )

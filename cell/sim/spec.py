@@ -212,6 +212,9 @@ class PartBody:
     markers : (k, 3) float, m, in P, or None for the default (the hull corners on the
         face that looks at the camera).
     marker_names : names of the markers (empty for the default).
+    pieces : the part's convex pieces, each (n_i, 3) float, m, in P — the compiler's own
+        (:attr:`cell.task.files.specs.PartSpec.pieces`); None: decomposed from the mesh here.
+    pieces_are_boxes : every piece is an axis-aligned box (built as PyBullet boxes).
     """
 
     name: str
@@ -225,3 +228,5 @@ class PartBody:
     resting: RestingGeometry
     markers: np.ndarray | None = None
     marker_names: tuple[str, ...] = ()
+    pieces: tuple[np.ndarray, ...] | None = field(default=None, repr=False)
+    pieces_are_boxes: bool = False

@@ -52,7 +52,7 @@ import numpy as np
 
 from cell.model import frames
 
-from .part import collision_pieces
+from .part import collision_pieces, pieces_obj, stopper_reach
 from .record import PartOnArm
 from .spec import PartBody, PlantSpec
 
@@ -102,6 +102,23 @@ PART_RIGID_STIFFNESS = 1e12  # N/m: the part's own stiffness, in series with the
 PLATE_MARGIN = 0.005  # m: the thin plate extends this far beyond the stoppers
 
 
+def collision_shape(client, part: PartBody, kind: str, pieces: list) -> int:
+    """The part's PyBullet collision shape about its CoM: its boxes, its one hull, or a compound of its hulls.
+
+    A body built on a ``hulls`` shape must be given ``collisionMargin=0`` (see :mod:`cell.sim.part`).
+    """
+    if kind == "boxes":
+        halves = [list(b.half_extents) for b in pieces]
+        centers = [list(b.center - part.com) for b in pieces]
+        if len(halves) == 1:
+            return client.createCollisionShape(pybullet.GEOM_BOX, halfExtents=halves[0], collisionFramePosition=centers[0])
+        return client.createCollisionShapeArray([pybullet.GEOM_BOX] * len(halves), halfExtents=halves,
+                                                collisionFramePositions=centers)
+    if len(pieces) == 1:
+        return client.createCollisionShape(pybullet.GEOM_MESH, vertices=(pieces[0] - part.com).tolist())
+    return client.createCollisionShape(pybullet.GEOM_MESH, fileName=pieces_obj(pieces, part.com))
+
+
 class World:
     """One PyBullet client holding the arm and the part.
 
@@ -115,6 +132,7 @@ class World:
         self.spec = spec
         self.part = part
         self.kind, self.pieces = collision_pieces(part)
+        self.reach = stopper_reach(part, spec.arm.stopper_height)
         self.mass = part.mass * spec.part_error.mass_factor
         inertia = np.asarray(part.inertia, float) * spec.part_error.inertia_factor
         off = inertia - np.diag(np.diag(inertia))
@@ -166,7 +184,9 @@ class World:
         arm = spec.arm
         d = arm.thrower_plate_thickness + res.height
         st = spec.stoppers
-        placement = PartOnArm(radius, d, radius + res.l_A + st.outer_clearance, radius - res.l_B - st.inner_clearance)
+        # the stoppers beside the part's widest point within their height (A and B for a part with upright ends)
+        u_min, u_max = self.reach
+        placement = PartOnArm(radius, d, radius + u_max + st.outer_clearance, radius + u_min - st.inner_clearance)
         self.arm_id = self._build_arm(placement)
         p.resetJointState(self.arm_id, ARM, theta0, 0.0)
         p.setJointMotorControl2(self.arm_id, ARM, pybullet.VELOCITY_CONTROL, force=0.0)
@@ -228,17 +248,7 @@ class World:
 
     def _build_part(self, at: PartOnArm, theta0: float) -> int:
         p, part = self.client, self.part
-        if self.kind == "boxes":
-            halves = [list(b.half_extents) for b in self.pieces]
-            centers = [list(b.center - part.com) for b in self.pieces]
-            if len(halves) == 1:
-                shape = p.createCollisionShape(pybullet.GEOM_BOX, halfExtents=halves[0], collisionFramePosition=centers[0])
-            else:
-                shape = p.createCollisionShapeArray(
-                    [pybullet.GEOM_BOX] * len(halves), halfExtents=halves, collisionFramePositions=centers
-                )
-        else:
-            shape = p.createCollisionShape(pybullet.GEOM_MESH, vertices=(self.pieces[0] - part.com).tolist())
+        shape = collision_shape(p, part, self.kind, self.pieces)
         p_W, q_W = self.part_pose_world(theta0, at)
         body = p.createMultiBody(
             baseMass=self.mass,
@@ -261,6 +271,8 @@ class World:
         )
         if self.spec.contact.stiffness is not None:
             kwargs.update(contactStiffness=PART_RIGID_STIFFNESS, contactDamping=0.0)
+        if self.kind == "hulls":
+            kwargs.update(collisionMargin=0.0)  # a convex mesh's default 1 mm pad would make the part 1 mm larger
         p.changeDynamics(body, -1, **kwargs)
         return body
 

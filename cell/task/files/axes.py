@@ -19,6 +19,22 @@ AXES: dict[str, tuple[float, float, float]] = {
     "+z": (0.0, 0.0, 1.0), "-z": (0.0, 0.0, -1.0),
 }
 Axis = Literal["+x", "-x", "+y", "-y", "+z", "-z"]
+# A direction in the part frame: an axis by name, or a vector (x, y, z) — e.g. a slanted face's outward normal.
+Direction = Axis | tuple[float, float, float]
+PERPENDICULAR_TOL_DEG = 0.5  # two vectors a file gives as perpendicular may be this far off (typed to 3–4 digits)
+
+
+def direction(d: Direction) -> np.ndarray:
+    """(3,) unit vector of an axis name or a vector (not zero: the schema checks)."""
+    if isinstance(d, str):
+        return np.array(AXES[d])
+    v = np.asarray(d, float)
+    return v / np.linalg.norm(v)
+
+
+def show(d: Direction) -> str:
+    """An axis as its name, a vector as ``[x, y, z]``."""
+    return d if isinstance(d, str) else "[" + ", ".join(f"{c:g}" for c in d) + "]"
 
 
 def perpendicular_to(axis: str) -> list[str]:
@@ -26,13 +42,17 @@ def perpendicular_to(axis: str) -> list[str]:
     return [a for a in AXES if a[1] != axis[1]]
 
 
-def axes_rotation(down: str, along: str) -> np.ndarray:
+def axes_rotation(down: Direction, along: Direction) -> np.ndarray:
     """(3, 3) R_FP of a part whose axis ``along`` points along +x of frame F and ``down`` along −y.
 
-    Rows are F's axes written in the part frame P (so the columns are P's axes in F).
+    Rows are F's axes written in the part frame P (so the columns are P's axes in F). Vectors are
+    normalised and ``along`` made exactly perpendicular to ``down`` (axis names already are).
     """
-    a = np.array(AXES[along])
-    b = -np.array(AXES[down])
+    b = -direction(down)
+    a = direction(along)
+    if not isinstance(along, str) or not isinstance(down, str):
+        a = a - (a @ b) * b
+        a = a / np.linalg.norm(a)
     return np.vstack([a, b, np.cross(a, b)]) + 0.0  # + 0.0: no negative zeros
 
 

@@ -13,11 +13,12 @@ from __future__ import annotations
 
 from typing import Annotated
 
+import numpy as np
 from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict
 
 from cell.limits import MAX_NUMBER, MIN_NUMBER
 
-from .axes import perpendicular_to
+from .axes import PERPENDICULAR_TOL_DEG, direction, perpendicular_to, show
 
 
 class FieldError(ValueError):
@@ -107,8 +108,18 @@ def unique_names(items, noun: str, field: str) -> None:
         seen[item.name] = i
 
 
-def perpendicular(down: str, other: str, field: str) -> None:
-    """Raise the FieldError of an axis ``other`` (the key ``field``) that is not perpendicular to ``down``."""
+def perpendicular(down, other, field: str) -> None:
+    """Raise the FieldError of a direction ``other`` (the key ``field``) that is not perpendicular to ``down``.
+
+    Axis names must differ in their letter; vectors (:data:`~.axes.Direction`) must be within
+    :data:`~.axes.PERPENDICULAR_TOL_DEG` of perpendicular.
+    """
+    if not isinstance(down, str) or not isinstance(other, str):
+        off = float(np.degrees(np.arcsin(min(1.0, abs(direction(down) @ direction(other))))))
+        if off > PERPENDICULAR_TOL_DEG:
+            raise FieldError((field,), f"must be perpendicular to down ({show(down)}): it is {off:.2f}° off "
+                                       f"(at most {PERPENDICULAR_TOL_DEG:g}°)")
+        return
     if down[1] == other[1]:
         allowed = ", ".join(perpendicular_to(down))
         raise FieldError((field,), f"must be perpendicular to down ({down}): one of {allowed}")

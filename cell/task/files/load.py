@@ -16,16 +16,21 @@ from pathlib import Path
 from types import MappingProxyType
 
 from cell.limits import MAX_BODIES, MAX_NESTS
-from cell.model import RestingGeometry, resting_geometry
+import numpy as np
 
-from .axes import R_AP
+from cell.model import RestingGeometry, resting_geometry
+from cell.model.support import offered, stable_poses
+
+from .axes import PERPENDICULAR_TOL_DEG, R_AP, direction, show
 from .errors import CellInputError, message, referred
 from .marked_yaml import FieldPath
 from .mesh import mesh_from_file, shape_mesh
 from .nominal import arm_model
-from .paths import resolve_reference
+from .paths import resolve_below, resolve_reference
+from .decompose import convex_pieces
+from .pieces import DecompositionError, Pieces
 from .read import PathLike, load_file
-from .schema import LayoutFile, PartFile
+from .schema import LayoutFile, PartFile, RestingPose
 from .schema_ranges import DEFAULT_RANGES, Range, RangesFile
 from .specs import LayoutSpec, PartSpec
 
@@ -63,15 +68,50 @@ def load_part(path: PathLike | None = None) -> PartSpec:
     mass = part.mass_kg if part.mass_kg is not None else part.density_kgpm3 * float(mesh.volume)
     resting: dict[str, RestingGeometry] = {}
     errors = []
+    poses = []
     for i, pose in enumerate(part.resting_poses):
+        here = ("resting_poses", i)
+        pose, why = _on_a_face(mesh, pose)
+        poses.append(pose)
         try:
+            if why:
+                raise ValueError(why)
             resting[pose.name] = resting_geometry(mesh, mass, R_AP(pose))
         except ValueError as e:
-            here = ("resting_poses", i)
-            errors.append(message(source, marks.at(here), here, f"{e} (down {pose.down}, outward {pose.outward})"))
+            errors.append(message(source, marks.at(here), here, f"pose {pose.name!r}: {e} (down {show(pose.down)}, "
+                                  f"outward {show(pose.outward)}); {offered(stable_poses(mesh))}"))
     if errors:
         raise CellInputError(errors)
-    return PartSpec(part, Path(path), mesh, MappingProxyType(resting), marks)
+    part = part.model_copy(update={"resting_poses": tuple(poses)})
+    pieces = _pieces(source, part, mesh, marks)
+    return PartSpec(part, Path(path), mesh, MappingProxyType(resting), marks, pieces)
+
+
+def _on_a_face(mesh, pose: RestingPose) -> tuple[RestingPose, str | None]:
+    """A pose named by a face normal, snapped to the mesh's face (within PERPENDICULAR_TOL_DEG); axes stay as written."""
+    if isinstance(pose.down, str):
+        return pose, None
+    hull = mesh.convex_hull
+    normals = np.asarray(hull.face_normals, float)
+    asked = direction(pose.down)
+    k = int(np.argmax(normals @ asked))
+    off = float(np.degrees(np.arccos(np.clip(normals[k] @ asked, -1.0, 1.0))))
+    if off > PERPENDICULAR_TOL_DEG:
+        return pose, f"no face of the mesh has its outward normal along {show(pose.down)} (the nearest is {off:.1f}° off)"
+    return pose.model_copy(update={"down": tuple(float(c) for c in normals[k] + 0.0)}), None
+
+
+def _pieces(source: str, part: PartFile, mesh, marks) -> Pieces:
+    """The part's convex pieces; a mesh file's decomposition cached beside it."""
+    if part.mesh is None:
+        return convex_pieces(mesh)
+    where = ("mesh", "file")
+    shown, _ = resolve_below(source, part.mesh.file, "mesh file")
+    mesh_path = Path(shown)
+    try:
+        return convex_pieces(mesh, cache_dir=mesh_path.parent, name=mesh_path.stem)
+    except DecompositionError as e:
+        raise CellInputError(message(source, marks.at(where), where, f"mesh {shown!r}: {e}")) from None
 
 
 # --------------------------------------------------------------------------- layouts

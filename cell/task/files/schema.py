@@ -12,12 +12,15 @@ simulated plant), jobs in :mod:`.schema_job`, a sweep's ranges in
 
 from __future__ import annotations
 
-from typing import Literal
+import math
+from typing import Annotated, Literal
 
-from pydantic import BaseModel, Field, field_validator, model_validator
+from pydantic import AfterValidator, BaseModel, Field, field_validator, model_validator
 from pydantic.json_schema import models_json_schema
 
-from .axes import Axis
+from cell.limits import MAX_NUMBER
+
+from .axes import AXES, Axis
 from .fields import (FieldError, FileModel, Name, Number, Positive, Text, exactly_one, format_number as _num, perpendicular,
                      raise_all, unique_names)
 from .schema_cell import Conveyor, Fixture, Landing, Obstacle, Pallet
@@ -27,6 +30,29 @@ from .schema_ranges import RangesFile
 from .schema_shapes import HShape, TShape
 
 # --------------------------------------------------------------------------- part files
+
+
+def _not_zero(v: tuple[float, float, float]) -> tuple[float, float, float]:
+    if sum(c * c for c in v) < 1e-12:
+        raise ValueError("a direction must not be zero")
+    return v
+
+
+Vector = Annotated[tuple[Number, Number, Number], AfterValidator(_not_zero)]
+_AXIS_NAMES = ", ".join(repr(a) for a in AXES)[::-1].replace(" ,", " ro ", 1)[::-1]  # '+x', '-x', … or '-z'
+
+
+def _direction_error(key: str, value) -> FieldError | None:
+    """The one error of a value that is neither an axis name nor a vector of three numbers (None if it is one)."""
+    if isinstance(value, str):
+        return None if value in AXES else FieldError((key,), f"must be one of {_AXIS_NAMES} (got {value!r})")
+    if isinstance(value, (list, tuple)):
+        if len(value) == 3 and all(isinstance(c, (int, float)) and not isinstance(c, bool) and math.isfinite(c)
+                                   and abs(c) <= MAX_NUMBER for c in value):
+            return None  # not zero: the vector's own check follows
+        return FieldError((key,), f"must be a vector of 3 numbers [x, y, z] (got {len(value)} items)" if len(value) != 3
+                          else f"must be a vector of 3 finite numbers [x, y, z], each at most {MAX_NUMBER:.0e} in size")
+    return FieldError((key,), f"must be an axis ({_AXIS_NAMES}) or a vector [x, y, z] (got {value!r})")
 
 
 class MeshRef(FileModel):
@@ -58,13 +84,25 @@ class Shape(FileModel):
 
 
 class RestingPose(FileModel):
-    """One face the part can rest on, named by the part axes that point down and outward."""
+    """One face the part can rest on, named by the part directions that point down and outward."""
 
     name: Name = Field(description="Name of the pose, used by jobs (e.g. flat, on_end).")
-    down: Axis = Field(description="Part axis that points down onto the arm: one of +x -x +y -y +z -z.")
-    outward: Axis = Field(
-        description="Part axis that points along the arm, away from the pivot; perpendicular to down."
+    down: Axis | Vector = Field(
+        description="Part direction that points down onto the arm: an axis (+x -x +y -y +z -z) or a vector [x, y, z] "
+        "in the part frame, the outward normal of the face it rests on (matched to the mesh's face within 0.5°)."
     )
+    outward: Axis | Vector = Field(
+        description="Part direction that points along the arm, away from the pivot: an axis or a vector; "
+        "perpendicular to down (a vector within 0.5°)."
+    )
+
+    @model_validator(mode="before")
+    @classmethod
+    def _directions(cls, data):
+        """A wrong direction is one error (not one per kind of direction it failed to be)."""
+        if isinstance(data, dict):
+            raise_all([_direction_error(key, data[key]) for key in ("down", "outward") if key in data])
+        return data
 
     @model_validator(mode="after")
     def _perpendicular(self) -> RestingPose:

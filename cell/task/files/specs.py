@@ -16,6 +16,7 @@ from cell.model import RestingGeometry
 
 from .errors import CellInputError, did_you_mean
 from .marked_yaml import Marks
+from .pieces import Pieces
 from .schema import LayoutFile, PartFile, RestingPose
 
 
@@ -30,6 +31,8 @@ class PartSpec:
     mesh : trimesh.Trimesh — the part's closed mesh in the part frame P, vertices in m.
     resting : pose name → RestingGeometry (kg, kg m², m), in file order.
     marks : line:col of the file's keys (for later messages about this part).
+    pieces : the part as convex pieces in P [m] — what the compiler sweeps and the plant collides
+        (:mod:`.pieces`).
     """
 
     data: PartFile
@@ -37,6 +40,7 @@ class PartSpec:
     mesh: trimesh.Trimesh = field(repr=False, compare=False)
     resting: Mapping[str, RestingGeometry]
     marks: Marks = field(repr=False, compare=False)
+    pieces: Pieces | None = field(default=None, repr=False, compare=False)
 
     @property
     def name(self) -> str:

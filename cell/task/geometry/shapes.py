@@ -1,10 +1,16 @@
 """A part as convex pieces: what the flight clearance check sweeps.
 
-A box is one piece, an H three, a T two, and a part loaded from a mesh file
-its convex hull (which contains the part, so its clearances are never larger
-than the true ones). Everything here is in the part frame P, in metres. The
-part's mesh itself (for mass properties, the resting geometry and the plant)
-is :mod:`cell.task.files.mesh`.
+A loaded part's pieces are :attr:`PartSpec.pieces <cell.task.files.specs.PartSpec>`
+(:mod:`cell.task.files.pieces`: a convex mesh its hull, a rectilinear one an
+exact union of boxes — a box one, an H three, a T two — any other a CoACD
+decomposition that contains the mesh): the very pieces the plant builds its
+collision shapes from, so the compiler and the plant never disagree about the
+part's shape. Their outlines in the throwing plane
+(:func:`~cell.task.geometry.planar.project`) are the pieces' shadows along the
+plane's normal — every body of a planar cell spans its depth, so the shadow,
+not one section, is what a flight must clear. Everything here is in the part
+frame P, in metres. :func:`shape_pieces` gives a generated shape's
+rectangles without a mesh.
 """
 
 from __future__ import annotations
@@ -44,10 +50,9 @@ def shape_pieces(shape: Shape) -> tuple[np.ndarray, ...]:
 
 
 def part_pieces(part) -> tuple[np.ndarray, ...]:
-    """Convex pieces (n, 3) [m] of a loaded part (:class:`~cell.task.files.load.PartSpec`), in its part frame P.
-
-    Generated shapes give their exact pieces; a mesh file gives its convex hull.
-    """
+    """Convex pieces (n, 3) [m] of a loaded part (:class:`~cell.task.files.specs.PartSpec`), in its part frame P."""
+    if part.pieces is not None:
+        return part.pieces.vertices
     if part.data.shape is not None:
         return shape_pieces(part.data.shape)
     return (np.asarray(part.mesh.convex_hull.vertices, float).copy(),)
