@@ -55,11 +55,18 @@ def pieces_of(part: PartBody) -> tuple[tuple[np.ndarray, ...], bool]:
     return decomposed.vertices, decomposed.boxes
 
 
+CONTACT_STRIPS = 4  # a hull piece is cut into this many strips along the arm (and in two across it)
+
+
 def collision_pieces(part: PartBody) -> tuple[str, list]:
     """The plant's collision representation of a part, in P.
 
     Returns ``("boxes", [Box, ...])`` when every piece is an axis-aligned box, else ``("hulls", [(n, 3)
-    vertices, ...])``.
+    vertices, ...])``: the pieces cut by planes across the arm (u) and along it (w) into strips
+    (:func:`contact_cuts`) — the same solid, cut where PyBullet needs it: between a convex mesh and a
+    box it keeps one or two contact points, which flicker from end to end of a part resting on the
+    plate (a wedge's spin at release varied by ±0.18 rad/s, 10° at a nest); a piece per strip
+    carries its own point (±0.01–0.06 rad/s).
     """
     pieces, boxes = pieces_of(part)
     if boxes:
@@ -68,7 +75,44 @@ def collision_pieces(part: PartBody) -> tuple[str, list]:
             lo, hi = p.min(axis=0), p.max(axis=0)
             out.append(Box(center=0.5 * (lo + hi), half_extents=0.5 * (hi - lo)))
         return "boxes", out
+    for normal, offset in contact_cuts(part):
+        pieces = [q for p in pieces for q in cut_convex(p, normal, offset)]
     return "hulls", list(pieces)
+
+
+def contact_cuts(part: PartBody) -> list[tuple[np.ndarray, float]]:
+    """Planes (normal in P, offset) that cut the resting face into strips: across u at even steps from B to A,
+    and along w through the CoM."""
+    u, w = part.R_AP[0], part.R_AP[2]  # the arm's u and w axes, written in P
+    r = part.resting
+    cuts = [(w, float(w @ part.com))]
+    cuts += [(u, float(u @ part.com + f)) for f in np.linspace(-r.l_B, r.l_A, CONTACT_STRIPS + 1)[1:-1]]
+    return cuts
+
+
+def cut_convex(piece: np.ndarray, normal: np.ndarray, offset: float) -> list[np.ndarray]:
+    """A convex piece (its vertices, (n, 3)) cut by the plane normal · x = offset: its one or two sides' vertices."""
+    from scipy.spatial import ConvexHull
+
+    v = np.asarray(piece, float)
+    s = v @ normal - offset
+    size = float(np.ptp(v, axis=0).max())
+    if s.min() >= -1e-9 * size or s.max() <= 1e-9 * size:
+        return [v]  # the plane misses it
+    hull = ConvexHull(v)
+    e = np.vstack([hull.simplices[:, [0, 1]], hull.simplices[:, [1, 2]], hull.simplices[:, [2, 0]]])
+    a, b = e[:, 0], e[:, 1]
+    crossing = s[a] * s[b] < 0
+    t = s[a][crossing] / (s[a][crossing] - s[b][crossing])
+    on_plane = v[a][crossing] + t[:, None] * (v[b][crossing] - v[a][crossing])
+    out = []
+    for side in (s > 0, s < 0):
+        q = np.vstack([v[side], on_plane])
+        try:
+            out.append(q[ConvexHull(q).vertices])
+        except Exception:  # a sliver qhull cannot span: too thin to carry a contact
+            continue
+    return out or [v]
 
 
 _OBJ_DIR: Path | None = None
