@@ -208,7 +208,9 @@ def test_ideal_capture_is_selectable_in_the_layout(tmp_path):
 
 @pytest.mark.parametrize("job, targets", [
     ("sort_three.yaml", ["pallet_A[0]", "pallet_B[0]", "pallet_C[0]"]),
-    ("assemble_ht.yaml", ["inverted_t", "h_on_t"]),
+    ("assemble_ht.yaml", ["inverted_t", "h_on_t"]),  # the H and T from their mesh files (issue 15)
+    ("sort_mixed.yaml", ["pallet_wedges[0]", "pallet_wedges[1]", "pallet_nuts[0]", "pallet_blocks[0]", "pallet_blocks[1]",
+                         "pallet_nuts[1]"]),  # blocks, CoACD-decomposed nuts and wedges from a seeded random feed
 ])
 def test_paper_jobs_place_every_part(job, targets, tmp_path):
     result = run_job(ROOT / "tasks" / job, tmp_path / "job.mcap", RunOptions(images=False))

@@ -1,0 +1,217 @@
+"""Parts from any mesh (issue 15): what `cell validate` accepts, the plant throws, and both see the same shape.
+
+The generated set (``tools/mesh_shapes.py``: prisms of 3–8 sides, a wedge, an L, a U, an H, a T, a chamfered
+block, a chamfered bracket, a V-block, a hexagonal nut, and the shapes a plate cannot hold in the pose asked for)
+is written as STL files and part files, as a user would bring them. Truth: the nominal model's own equations on
+the plant's actual motion, PyBullet's contact forces, exact geometry (winding numbers, point–triangle distances).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+import trimesh
+
+import mesh_set
+from cell.sim.settings import part_body, plant_spec
+from cell.task import load_layout, load_part, throw_model
+from cell.task.files.errors import CellInputError
+from conftest import ROOT, run_cli
+
+
+@pytest.fixture(scope="module")
+def project(tmp_path_factory):
+    """A project folder holding every shape of the generated set as a part file (parts/<name>.yaml)."""
+    root = tmp_path_factory.mktemp("mesh_set")
+    (root / "layouts").mkdir()
+    for g in mesh_set.GENERATED:
+        mesh_set.write_part(root, g)
+    return root
+
+
+# --------------------------------------------------------------------------- what validate refuses, and why
+
+
+@pytest.mark.parametrize("g", mesh_set.REFUSED, ids=lambda g: g.name)
+def test_a_part_no_plate_holds_is_refused_in_one_line_naming_the_pose(project, capsys, monkeypatch, g):
+    monkeypatch.chdir(project)
+    code, out, err = run_cli(capsys, "validate", f"parts/{g.name}.yaml")
+    assert code == 2
+    (first,) = out.splitlines()  # one line
+    assert first.startswith(f"parts/{g.name}.yaml:5:5: resting_poses[0]: pose 'rest': "), first
+    assert g.refused in first and "the mesh rests on down " in first  # the reason, then the poses the mesh offers
+
+
+def test_the_issue_reasons_are_the_models():
+    """A cylinder on its side has no vertices A and B; a hexagonal prism on a corner has no face down."""
+    from cell.model import resting_geometry
+    from cell.task.files.axes import axes_rotation
+
+    cylinder = mesh_set.mesh_shapes.cylinder(axis="y")
+    cylinder.apply_scale(1e-3)
+    with pytest.raises(ValueError, match=r"line contact across the arm \(no vertices A and B\)"):
+        resting_geometry(cylinder, 0.03, axes_rotation("-z", "+x"))
+    hexagon = mesh_set.mesh_shapes.regular_prism(6)
+    hexagon.apply_scale(1e-3)
+    with pytest.raises(ValueError, match="no face points down: it would rest on an edge"):
+        resting_geometry(hexagon, 0.03, axes_rotation("-x", "+z"))
+    geometry = resting_geometry(hexagon, 0.03, axes_rotation("-z", "+x"))  # on a side: A and B are its ends
+    assert geometry.l_A == pytest.approx(0.010) and geometry.l_B == pytest.approx(0.010)
+    assert geometry.height == pytest.approx(0.020 * np.cos(np.pi / 6))
+
+
+def test_a_pose_named_by_its_face_normal(tmp_path):
+    """The shipped wedge's second pose rests on its slope, named by the slope's normal to 4 digits."""
+    part = load_part(ROOT / "parts" / "wedge.yaml")
+    slope = part.pose("on_slope")
+    normal = np.array(slope.down)
+    face = np.array([22.0, 0.0, 60.0]) / np.hypot(22.0, 60.0)  # the slope falls 22 mm over 60 mm
+    assert np.allclose(normal, face, atol=1e-12)  # snapped to the mesh's face, not as typed
+    geometry = part.geometry("on_slope")
+    assert geometry.l_A + geometry.l_B == pytest.approx(np.hypot(22.0, 60.0) * 1e-3)
+    # a normal no face has: the poses the mesh offers, with their margins
+    text = (ROOT / "parts" / "wedge.yaml").read_text().replace("[0.3443, 0, 0.9389]", "[-0.3443, 0, 0.9389]").replace(
+        "[0.9389, 0, -0.3443]", "[0.9389, 0, 0.3443]")
+    (tmp_path / "meshes").mkdir()
+    (tmp_path / "meshes" / "wedge.obj").write_text((ROOT / "parts" / "meshes" / "wedge.obj").read_text())
+    (tmp_path / "w.yaml").write_text(text)
+    with pytest.raises(CellInputError) as info:
+        load_part(tmp_path / "w.yaml")
+    (line,) = info.value.errors
+    assert line.startswith(f"{tmp_path / 'w.yaml'}:9:5: resting_poses[1]: pose 'on_slope': no face of the mesh has its "
+                           "outward normal along [-0.3443, 0, 0.9389] (the nearest is 40.3° off)"), line
+    assert "the mesh rests on down [0.3443, 0, 0.9389] (margin 15.0 mm" in line
+
+
+# --------------------------------------------------------------------------- the pieces: one shape for both
+
+
+@pytest.mark.slow  # CoACD decomposes the bracket, the V-block and the nut (~4 s)
+def test_every_accepted_part_has_pieces_that_contain_it_and_the_plant_builds_them(project):
+    """The pieces contain the mesh (to the sweep's 50 µm), lie within 1 mm of it, and the plant's shapes are them."""
+    from cell.sim.part import collision_pieces
+    from cell.task.files.box_union import winding_number
+    from cell.task.geometry.shapes import part_pieces
+
+    rows = {}
+    for g in mesh_set.ACCEPTED:
+        part = load_part(project / "parts" / f"{g.name}.yaml")
+        pieces = part.pieces
+        e = pieces.error
+        assert e.uncovered_m <= 5e-5 and e.hausdorff_m <= 1e-3 and abs(e.volume_excess) < 0.05, (g.name, pieces.describe())
+        # independent check of containment: points inside the mesh (winding number) lie in some piece
+        rng = np.random.default_rng(1)
+        lo, hi = part.mesh.bounds
+        pts = lo + (hi - lo) * rng.random((4000, 3))
+        inside = pts[winding_number(pts, part.mesh.vertices, part.mesh.faces) > 0.5]
+        from scipy.spatial import ConvexHull
+
+        hulls = [ConvexHull(p) for p in pieces.vertices]
+        depth = np.max([-(inside @ h.equations[:, :3].T + h.equations[:, 3]).max(axis=1) for h in hulls], axis=0)
+        assert depth.min() >= -5e-5, g.name
+        # the compiler sweeps these very pieces, and the plant builds them (cut into strips: the same solid)
+        assert part_pieces(part) is pieces.vertices
+        kind, built = collision_pieces(part_body(part))
+        if kind == "boxes":
+            volume = sum(np.prod(2 * b.half_extents) for b in built)
+        else:
+            volume = sum(ConvexHull(p).volume for p in built)
+        assert volume == pytest.approx(sum(h.volume for h in hulls), rel=1e-9), g.name
+        rows[g.name] = (pieces.method, pieces.count)
+    assert rows["letter_h"] == ("boxes", 3) and rows["letter_t_inverted"] == ("boxes", 2)
+    assert rows["prism6"] == ("hull", 1) and rows["chamfered_block"] == ("hull", 1)
+    assert all(rows[n][0] == "coacd" and rows[n][1] > 1 for n in ("chamfered_bracket", "v_block", "hex_nut"))
+
+
+@pytest.mark.slow  # one CoACD decomposition (~0.5 s) and its re-use
+def test_the_cache_beside_the_mesh_is_used_only_when_whole_and_right(tmp_path):
+    from cell.task.files import pieces_cache
+
+    g = next(g for g in mesh_set.ACCEPTED if g.name == "chamfered_bracket")
+    path = mesh_set.write_part(tmp_path, g)
+    first = load_part(path).pieces
+    assert first.method == "coacd" and not first.cached
+    (cached,) = (tmp_path / "parts" / "meshes" / ".cell-cache").glob("chamfered_bracket.*.pieces.json")
+    again = load_part(path).pieces
+    assert again.cached and all(np.array_equal(a, b) for a, b in zip(again.vertices, first.vertices))
+    # corrupt (truncated), edited (a piece moved off the mesh) and wrong-format files are recomputed and replaced
+    good = cached.read_text()
+    data = json.loads(good)
+    data["pieces"][0] = (np.array(data["pieces"][0]) + [0.0, 0.0, 0.01]).tolist()
+    for bad in (good[: len(good) // 2], json.dumps(data), "[]"):
+        cached.write_text(bad)
+        redo = load_part(path).pieces
+        assert not redo.cached and all(np.array_equal(a, b) for a, b in zip(redo.vertices, first.vertices))
+        assert json.loads(cached.read_text())["digest"] == json.loads(good)["digest"]
+    assert pieces_cache.read(tmp_path / "parts" / "meshes", "chamfered_bracket", "0" * 64, load_part(path).mesh) is None
+
+
+# --------------------------------------------------------------------------- plant and model agree on the grasp
+
+
+GOALS = ((0.42, 0.01, 0.0, -2.8),  # a steep throw into a nest right of the arm (mixed_cell's)
+         (0.0, 0.4, np.radians(150.0), 0.0),  # the paper's goal
+         (-0.3, 0.19, np.radians(205.0), -1.0))  # pallet_B of the paper's sorting demo
+
+
+def _shipped_and_generated(project):
+    # the shipped H, T and wedge are the generated letter_h, letter_t_inverted and wedge (the same mesh and pose)
+    parts = [load_part(ROOT / "parts" / f"{n}.yaml") for n in ("block", "hex_nut")]
+    return parts + [load_part(project / "parts" / f"{g.name}.yaml") for g in mesh_set.ACCEPTED]
+
+
+@pytest.mark.slow  # ~20 plans and 40 throws on the plant
+def test_the_plant_holds_what_the_model_holds_and_rolls_where_it_says(project):
+    """Every accepted part: a planned throw is held to release; an over-fast motion unloads B where M_A turns > 0."""
+    from cell.model import bspline
+    from cell.plan import plan
+    from cell.run.sim_thrower import command_from_plan
+    from cell.sim import spec as sim
+    from cell.sim.plant import Plant
+    from cell.sim.throw import ThrowCommand
+
+    layout = load_layout()
+    spec = plant_spec(layout)
+    # the over-fast motion isolates rolling: a part as modelled, on a plate whose friction does not give way first
+    exact = dataclasses.replace(spec, part_error=sim.PartError(1.0, 1.0),
+                                contact=dataclasses.replace(spec.contact, plate_friction=10.0))
+    radius = 0.25
+    t = np.linspace(0.0, 0.2, 800)
+    speed = np.interp(t, [0.0, 0.12, 0.2], [0.0, 11.0, 11.0])
+    theta = -0.2 + np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))])
+    ctrl, dt = bspline.fit(t, theta, 24, 0.2 / 24), 0.2 / 24
+    table = []
+    for part in _shipped_and_generated(project):
+        model, body = throw_model(layout, part), part_body(part)
+        for goal in GOALS:  # the first the model can plan: where it says the grasp holds
+            result = plan(model, goal)
+            if result.feasible:
+                break
+        assert result.feasible, (part.name, result.reason)
+        with Plant(spec, body) as plant:
+            held = plant.throw(command_from_plan(result, model, 0.005))
+        assert held.grasp.state == "held", (part.name, held.grasp.detail)
+        with Plant(exact, body) as plant:
+            fast = plant.throw(ThrowCommand(ctrl, dt, radius, model.torque_form(radius), record_after_release=0.005))
+        step = fast.t[1] - fast.t[0]
+        i0, i1 = int(round(fast.motion_start / step)), int(round(fast.release_time / step))
+        th, w = fast.theta[i0:i1], fast.theta_dot[i0:i1]
+        q = model.quantities(radius, th, w, np.gradient(w, step))  # the model on the arm's actual motion
+        t_rel = fast.t[i0:i1] - fast.t[i0]
+        assert q["M_A"][0] < 0 and q["M_B"][0] > 0, part.name  # at rest at the start: held
+        t_model = t_rel[np.argmax(q["M_A"] > 0)]
+        assert q["M_A"].max() > 0 and q["M_B"].min() > 0, part.name  # the model: it rolls about A, not B
+        # the plant: B unloads (the plate's centre of pressure reaches A) — rolling about A begins
+        g = body.resting
+        N, moment = fast.force_plate[i0:i1], fast.moment_plate[i0:i1]
+        share_B = (g.l_A - moment / np.maximum(N, 1e-12)) / (g.l_A + g.l_B)
+        loaded = np.flatnonzero((share_B >= 0.01) & (t_rel < min(t_model + 0.02, fast.grasp.time)))
+        t_plant = t_rel[loaded[-1] + 1]  # from here on B carries no load (the plant's rocking mode, ~8 ms, dies out)
+        table.append((part.name, round(t_model * 1e3, 1), round(t_plant * 1e3, 1), fast.grasp.state,
+                      round(fast.grasp.time * 1e3, 1)))
+        assert abs(t_plant - t_model) <= 0.003, table[-1]
+        assert fast.grasp.state in ("rolled_A", "slipped") and t_model - 0.002 <= fast.grasp.time <= t_model + 0.03, \
+            (table[-1], fast.grasp.detail)
