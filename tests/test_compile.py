@@ -149,7 +149,8 @@ def test_paper_throw_plans_the_paper_goal():
 def test_a_goal_without_a_throw_exits_1(tmp_path, capsys):
     """ẏ = 2.5 m/s into pallet_A: exit 1, and the table and stderr say the window it lies outside — the paper
     throw's own window, whose ends are where its flight starts to hit what they name."""
-    for f in ("layouts/paper_cell.yaml", "parts/block.yaml", "parts/meshes/block.obj", "parts/t_part.yaml"):
+    for f in ("layouts/paper_cell.yaml", "parts/block.yaml", "parts/meshes/block.obj", "parts/t_part.yaml",
+              "parts/meshes/t_part.obj"):
         (tmp_path / f).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / f).write_text((ROOT / f).read_text())
     (tmp_path / "tasks").mkdir()

@@ -8,16 +8,15 @@ the plant's actual motion, PyBullet's contact forces, exact geometry (winding nu
 
 from __future__ import annotations
 
-import dataclasses
 import json
 
 import numpy as np
 import pytest
-import trimesh
 
-import mesh_set
-from cell.sim.settings import part_body, plant_spec
-from cell.task import load_layout, load_part, throw_model
+import mesh_set  # puts tools/ on the path
+import grasp_agreement  # noqa: E402,I001  (tools/)
+from cell.sim.settings import part_body
+from cell.task import load_layout, load_part
 from cell.task.files.errors import CellInputError
 from conftest import ROOT, run_cli
 
@@ -152,66 +151,26 @@ def test_the_cache_beside_the_mesh_is_used_only_when_whole_and_right(tmp_path):
 # --------------------------------------------------------------------------- plant and model agree on the grasp
 
 
-GOALS = ((0.42, 0.01, 0.0, -2.8),  # a steep throw into a nest right of the arm (mixed_cell's)
-         (0.0, 0.4, np.radians(150.0), 0.0),  # the paper's goal
-         (-0.3, 0.19, np.radians(205.0), -1.0))  # pallet_B of the paper's sorting demo
-
-
 def _shipped_and_generated(project):
     # the shipped H, T and wedge are the generated letter_h, letter_t_inverted and wedge (the same mesh and pose)
     parts = [load_part(ROOT / "parts" / f"{n}.yaml") for n in ("block", "hex_nut")]
     return parts + [load_part(project / "parts" / f"{g.name}.yaml") for g in mesh_set.ACCEPTED]
 
 
-@pytest.mark.slow  # ~20 plans and 40 throws on the plant
+@pytest.mark.slow  # ~17 plans and 34 throws on the plant
 def test_the_plant_holds_what_the_model_holds_and_rolls_where_it_says(project):
-    """Every accepted part: a planned throw is held to release; an over-fast motion unloads B where M_A turns > 0."""
-    from cell.model import bspline
-    from cell.plan import plan
-    from cell.run.sim_thrower import command_from_plan
-    from cell.sim import spec as sim
-    from cell.sim.plant import Plant
-    from cell.sim.throw import ThrowCommand
+    """Every accepted part: a planned throw is held to release; an over-fast motion rolls it where M_A turns > 0.
 
+    (``tools/grasp_agreement.py`` says how each is measured.)
+    """
     layout = load_layout()
-    spec = plant_spec(layout)
-    # the over-fast motion isolates rolling: a part as modelled, on a plate whose friction does not give way first
-    exact = dataclasses.replace(spec, part_error=sim.PartError(1.0, 1.0),
-                                contact=dataclasses.replace(spec.contact, plate_friction=10.0))
-    radius = 0.25
-    t = np.linspace(0.0, 0.2, 800)
-    speed = np.interp(t, [0.0, 0.12, 0.2], [0.0, 11.0, 11.0])
-    theta = -0.2 + np.concatenate([[0.0], np.cumsum(0.5 * (speed[1:] + speed[:-1]) * np.diff(t))])
-    ctrl, dt = bspline.fit(t, theta, 24, 0.2 / 24), 0.2 / 24
-    table = []
     for part in _shipped_and_generated(project):
-        model, body = throw_model(layout, part), part_body(part)
-        for goal in GOALS:  # the first the model can plan: where it says the grasp holds
-            result = plan(model, goal)
-            if result.feasible:
-                break
-        assert result.feasible, (part.name, result.reason)
-        with Plant(spec, body) as plant:
-            held = plant.throw(command_from_plan(result, model, 0.005))
-        assert held.grasp.state == "held", (part.name, held.grasp.detail)
-        with Plant(exact, body) as plant:
-            fast = plant.throw(ThrowCommand(ctrl, dt, radius, model.torque_form(radius), record_after_release=0.005))
-        step = fast.t[1] - fast.t[0]
-        i0, i1 = int(round(fast.motion_start / step)), int(round(fast.release_time / step))
-        th, w = fast.theta[i0:i1], fast.theta_dot[i0:i1]
-        q = model.quantities(radius, th, w, np.gradient(w, step))  # the model on the arm's actual motion
-        t_rel = fast.t[i0:i1] - fast.t[i0]
-        assert q["M_A"][0] < 0 and q["M_B"][0] > 0, part.name  # at rest at the start: held
-        t_model = t_rel[np.argmax(q["M_A"] > 0)]
-        assert q["M_A"].max() > 0 and q["M_B"].min() > 0, part.name  # the model: it rolls about A, not B
-        # the plant: B unloads (the plate's centre of pressure reaches A) — rolling about A begins
-        g = body.resting
-        N, moment = fast.force_plate[i0:i1], fast.moment_plate[i0:i1]
-        share_B = (g.l_A - moment / np.maximum(N, 1e-12)) / (g.l_A + g.l_B)
-        loaded = np.flatnonzero((share_B >= 0.01) & (t_rel < min(t_model + 0.02, fast.grasp.time)))
-        t_plant = t_rel[loaded[-1] + 1]  # from here on B carries no load (the plant's rocking mode, ~8 ms, dies out)
-        table.append((part.name, round(t_model * 1e3, 1), round(t_plant * 1e3, 1), fast.grasp.state,
-                      round(fast.grasp.time * 1e3, 1)))
-        assert abs(t_plant - t_model) <= 0.003, table[-1]
-        assert fast.grasp.state in ("rolled_A", "slipped") and t_model - 0.002 <= fast.grasp.time <= t_model + 0.03, \
-            (table[-1], fast.grasp.detail)
+        thrown = grasp_agreement.held_throw(layout, part)
+        assert thrown is not None, f"{part.name}: the model plans none of the goals"
+        goal, grasp = thrown
+        assert grasp.state == "held", (part.name, goal, grasp.detail)
+        onset = grasp_agreement.rolling_onset(layout, part)
+        assert onset.M_A_at_rest < 0 and onset.M_B_min > 0, (part.name, onset)  # rests, then can roll only about A
+        assert abs(onset.t_plant - onset.t_model) <= 0.003, (part.name, onset)  # "within a few ms"
+        assert onset.state in ("rolled_A", "slipped") and onset.t_model - 0.002 <= onset.t_lost <= onset.t_model + 0.03, \
+            (part.name, onset)

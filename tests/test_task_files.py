@@ -213,7 +213,8 @@ def test_no_damaged_file_makes_a_traceback(capsys, tmp_path, monkeypatch):
     for folder in ("parts", "layouts", "tasks"):
         (tmp_path / folder).mkdir()
     (tmp_path / "parts" / "meshes").mkdir()
-    (tmp_path / "parts" / "meshes" / "block.obj").write_text((ROOT / "parts/meshes/block.obj").read_text())
+    for mesh in ("block", "h_part", "t_part"):
+        (tmp_path / "parts" / "meshes" / f"{mesh}.obj").write_text((ROOT / f"parts/meshes/{mesh}.obj").read_text())
     for f in ("parts/block.yaml", "parts/h_part.yaml", "parts/t_part.yaml", "layouts/paper_cell.yaml"):
         (tmp_path / f).write_text((ROOT / f).read_text())
     monkeypatch.chdir(tmp_path)

@@ -92,12 +92,34 @@ def _faces_declared(raw: bytes, kind: str) -> int:
         if len(raw) >= 84 and len(raw) == 84 + 50 * int.from_bytes(raw[80:84], "little"):
             return int.from_bytes(raw[80:84], "little")  # binary: the header's count fits the size
         return raw.count(b"facet")
+    if kind == "glb":
+        return _glb_faces(raw)
     header = raw[:4096].decode("latin-1").split()
     if kind == "ply":  # "element face N" in the header
         counts = [header[i + 2] for i in range(len(header) - 2) if header[i] == "element" and header[i + 1] == "face"]
     else:  # off: "OFF nv nf ne"
         counts = header[2:3] if header[:1] == ["OFF"] else header[1:2]
     return max((int(c) for c in counts if c.isdigit()), default=0)
+
+
+def _glb_faces(raw: bytes) -> int:
+    """The triangles a binary glTF's JSON chunk declares (its index, else position, accessors' counts / 3)."""
+    import json
+
+    try:
+        length = int.from_bytes(raw[12:16], "little")
+        if raw[:4] != b"glTF" or raw[16:20] != b"JSON" or length > len(raw):
+            return 0
+        doc = json.loads(raw[20:20 + length])
+        accessors = doc.get("accessors", [])
+        total = 0
+        for mesh in doc.get("meshes", []):
+            for prim in mesh.get("primitives", []):
+                index = prim.get("indices", prim.get("attributes", {}).get("POSITION"))
+                total += int(accessors[index]["count"]) // 3 if isinstance(index, int) and index < len(accessors) else 0
+        return total
+    except (ValueError, TypeError, KeyError, IndexError, AttributeError):
+        return 0  # trimesh says what is wrong with it
 
 
 def letter_outline(letter: HShape | TShape) -> np.ndarray:
