@@ -148,6 +148,22 @@ def test_the_cache_beside_the_mesh_is_used_only_when_whole_and_right(tmp_path):
     assert pieces_cache.read(tmp_path / "parts" / "meshes", "chamfered_bracket", "0" * 64, load_part(path).mesh) is None
 
 
+@pytest.mark.slow  # CoACD at each of its thresholds (~2 s)
+def test_a_decomposition_beyond_the_bounds_is_refused_in_one_line(tmp_path, monkeypatch):
+    from cell.task.files import pieces
+
+    g = next(g for g in mesh_set.ACCEPTED if g.name == "chamfered_bracket")
+    path = mesh_set.write_part(tmp_path, g)
+    monkeypatch.setattr(pieces, "HAUSDORFF_MAX_M", 1e-9)  # no decomposition is that close
+    with pytest.raises(CellInputError) as info:
+        load_part(path)
+    (line,) = info.value.errors
+    assert line.startswith(f"{path}:3:8: mesh.file: mesh ") and "no convex decomposition within the bounds" in line
+    assert "simplify the mesh or split the part" in line
+    assert not (tmp_path / "parts" / "meshes" / ".cell-cache").exists() or not any(
+        (tmp_path / "parts" / "meshes" / ".cell-cache").iterdir())  # nothing cached that is not within the bounds
+
+
 # --------------------------------------------------------------------------- plant and model agree on the grasp
 
 

@@ -112,21 +112,29 @@ def test_concave_parts_are_unions_of_boxes():
     np.testing.assert_allclose(only.half_extents, [0.03, 0.015, 0.015])
 
 
+@pytest.mark.slow  # CoACD (~0.5 s)
 def test_a_slanted_concave_part_is_decomposed_and_a_convex_one_is_its_hull(paper_cell):
+    from cell.task.files.mesh import extrude
+
     body = paper_cell.body
-    star = trimesh.creation.box(extents=[0.06, 0.03, 0.03])
-    v = star.vertices.copy()
-    v[np.argmax(v[:, 0] + v[:, 1] + v[:, 2])] *= 0.3  # push one corner in: concave, slanted faces
-    dented = dataclasses.replace(body, vertices=v, faces=star.faces, pieces=None)
-    kind, pieces = collision_pieces(dented)
-    assert kind == "hulls" and len(pieces) > 1  # CoACD's pieces, not the hull (which would fill the dent)
+    bracket = extrude(np.array([(0, 0), (60, 0), (60, 12), (26, 12), (12, 26), (12, 40), (0, 40)], float) * 1e-3, 0.03)
+    v, faces = bracket.vertices, bracket.faces  # an L with a 45° gusset: concave, slanted faces
+    from scipy.spatial import ConvexHull
+
+    from cell.sim.part import pieces_of
     from cell.task.files.pieces_error import measure
 
-    error = measure(trimesh.Trimesh(v, star.faces), tuple(pieces))
+    dented = dataclasses.replace(body, vertices=v, faces=faces, pieces=None)
+    pieces, boxes = pieces_of(dented)
+    assert not boxes and len(pieces) > 1  # CoACD's pieces, not the hull (which would fill the dent)
+    error = measure(bracket, tuple(pieces))
     assert error.uncovered_m < 5e-5 and error.hausdorff_m < 1e-3
-    wedge = trimesh.creation.cone(radius=0.02, height=0.03, sections=8)  # convex, slanted: its hull
-    kind, pieces = collision_pieces(dataclasses.replace(body, vertices=wedge.vertices, faces=wedge.faces, pieces=None))
-    assert kind == "hulls" and len(pieces) == 1
+    kind, built = collision_pieces(dented)  # the same solid, cut into strips for PyBullet's contacts
+    assert kind == "hulls" and sum(ConvexHull(p).volume for p in built) == pytest.approx(
+        sum(ConvexHull(p).volume for p in pieces), rel=1e-9)
+    cone = trimesh.creation.cone(radius=0.02, height=0.03, sections=8)  # convex, slanted: its hull
+    pieces, boxes = pieces_of(dataclasses.replace(body, vertices=cone.vertices, faces=cone.faces, pieces=None))
+    assert not boxes and len(pieces) == 1 and ConvexHull(pieces[0]).volume == pytest.approx(cone.volume, rel=1e-9)
 
 
 def test_default_markers_are_the_corners_facing_the_camera(paper_cell):

@@ -15,11 +15,11 @@ import trimesh
 
 from . import pieces_cache
 from .box_union import box_corners, box_union
-from .pieces import (COACD_THRESHOLDS, HAUSDORFF_MAX_M, MAX_PIECES, UNCOVERED_MAX_M, DecompositionError, Pieces,
-                     mesh_digest, within_bounds)
+from . import pieces as bounds
+from .pieces import COACD_THRESHOLDS, DecompositionError, Pieces, mesh_digest, within_bounds
 from .pieces_error import PiecesError, measure
 
-__all__ = ["HAUSDORFF_MAX_M", "UNCOVERED_MAX_M", "convex_pieces"]
+__all__ = ["convex_pieces"]
 
 
 def convex_pieces(mesh: trimesh.Trimesh, cache_dir: Path | None = None, name: str = "mesh") -> Pieces:
@@ -65,11 +65,12 @@ def _coacd(mesh: trimesh.Trimesh) -> Pieces:
         error = measure(mesh, vertices)
         pieces = Pieces(vertices, "coacd", error, threshold)
         tried.append(pieces)
-        if len(vertices) <= MAX_PIECES and within_bounds(error):
+        if len(vertices) <= bounds.MAX_PIECES and within_bounds(error):
             return pieces
     best = min(tried, key=lambda p: p.error.hausdorff_m)
     raise DecompositionError(
         f"no convex decomposition within the bounds (CoACD at thresholds {', '.join(f'{t:g}' for t in COACD_THRESHOLDS)}; "
-        f"best: {best.describe()}; at most Hausdorff {HAUSDORFF_MAX_M * 1e3:g} mm, uncovered {UNCOVERED_MAX_M * 1e3:g} mm, "
-        f"{MAX_PIECES} pieces): simplify the mesh or split the part"
+        f"best: {best.describe()}; at most Hausdorff {bounds.HAUSDORFF_MAX_M * 1e3:g} mm, "
+        f"uncovered {bounds.UNCOVERED_MAX_M * 1e3:g} mm, "
+        f"{bounds.MAX_PIECES} pieces): simplify the mesh or split the part"
     )
