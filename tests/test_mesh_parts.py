@@ -162,6 +162,14 @@ def test_a_decomposition_beyond_the_bounds_is_refused_in_one_line(tmp_path, monk
     assert "simplify the mesh or split the part" in line
     assert not (tmp_path / "parts" / "meshes" / ".cell-cache").exists() or not any(
         (tmp_path / "parts" / "meshes" / ".cell-cache").iterdir())  # nothing cached that is not within the bounds
+    from cell.task.files import decompose
+
+    monkeypatch.setattr(decompose, "MAX_DECOMPOSED_FACES", 10)  # before any work: the bracket has 24 triangles
+    with pytest.raises(CellInputError) as info:
+        load_part(path)
+    assert info.value.errors == [f"{path}:3:8: mesh.file: mesh {str(path.parent / 'meshes' / 'chamfered_bracket.stl')!r}: is "
+                                 "concave with slanted faces and has 24 triangles: at most 10 for its convex decomposition "
+                                 "(CoACD's time grows with them: ~1 min at 5,000); simplify the mesh"]
 
 
 # --------------------------------------------------------------------------- plant and model agree on the grasp

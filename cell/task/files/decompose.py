@@ -13,6 +13,8 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
+from cell.limits import MAX_DECOMPOSED_FACES
+
 from . import pieces_cache
 from .box_union import box_corners, box_union
 from . import pieces as bounds
@@ -43,6 +45,10 @@ def convex_pieces(mesh: trimesh.Trimesh, cache_dir: Path | None = None, name: st
     if abs(float(hull.volume) - float(mesh.volume)) <= 1e-9 * float(hull.volume):
         return Pieces((np.asarray(hull.vertices, float).copy(),), "hull", PiecesError.exact())
     digest = mesh_digest(mesh)
+    if len(mesh.faces) > MAX_DECOMPOSED_FACES:
+        raise DecompositionError(
+            f"is concave with slanted faces and has {len(mesh.faces)} triangles: at most {MAX_DECOMPOSED_FACES} for its "
+            "convex decomposition (CoACD's time grows with them: ~1 min at 5,000); simplify the mesh")
     if cache_dir is not None:
         hit = pieces_cache.read(cache_dir, name, digest, mesh)
         if hit is not None:
