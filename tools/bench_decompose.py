@@ -1,7 +1,7 @@
 """Convex decomposition of the generated set: CoACD (what cell uses) against PyBullet's V-HACD, in the same run.
 
     python tools/bench_decompose.py            # the table: validate's verdict, pieces and error of both, times
-    python tools/bench_decompose.py --grasp    # and the plant-vs-model grasp agreement of each accepted shape
+    python tools/bench_decompose.py --grasp    # and the plant-vs-model grasp agreement of each accepted shape (~2 min)
 
 For every shape of ``tools/mesh_shapes.GENERATED`` (written as an STL in mm with a part file, as a user would):
 what ``cell validate`` says (accepted, or the reason it refuses), and for the concave ones with slanted faces —
@@ -79,11 +79,12 @@ def main(argv=None) -> int:
                 part = load_part(path)
             except CellInputError as e:
                 reason = e.errors[0].split("pose 'rest': ", 1)[-1].split(" (down", 1)[0]
-                rows.append(row | {"verdict": f"refused: {reason}"})
+                rows.append(row | {"verdict": f"refused, pose 'rest' (down {g.down}, outward {g.outward}): {reason}"})
                 continue
             pieces = part.pieces
             row["verdict"] = "accepted"
             row["cell"] = f"{pieces.method} {pieces.count}"
+            row["error"] = measure(part.mesh, pieces.vertices)  # measured, also for the exact hulls and boxes
             if pieces.method == "coacd":
                 t0 = time.perf_counter()
                 fresh = _coacd(part.mesh)  # not the cache: the time of a decomposition
@@ -94,34 +95,37 @@ def main(argv=None) -> int:
             if args.grasp:
                 import grasp_agreement
 
-                thrown = grasp_agreement.held_throw(layout, part)
-                onset = grasp_agreement.rolling_onset(layout, part)
-                row |= {"held": "held" if thrown and thrown[1].state == "held" else (thrown[1].state if thrown else "no plan"),
-                        "onset": onset}
+                states = [state for _, state in grasp_agreement.held_throws(layout, part)]
+                planned = [s for s in states if s is not None]
+                row |= {"held": f"{planned.count('held')}/{len(planned)}"
+                                + "".join(f" {s}" for s in sorted(set(planned) - {"held"})),
+                        "onset": grasp_agreement.rolling_onset(layout, part)}
             rows.append(row)
 
     def err(e) -> str:
         return f"{e.volume_excess * 100:+.2f} % / {e.hausdorff_m * 1e3:.2f} / {e.uncovered_m * 1e3:.3f}"
 
-    head = "| shape | cell validate | pieces (cell) | CoACD: vol / Hausdorff mm / uncovered mm, time | V-HACD: pieces, same, time | V-HACD/CoACD time |"
+    head = ("| shape | cell validate | pieces (cell) | their error: vol / Hausdorff mm / uncovered mm | CoACD time | "
+            "V-HACD: pieces, error, time | V-HACD/CoACD time |")
     if args.grasp:
-        head += " planned throw | M_A > 0 (model) → B unloads (plant), ms |"
+        head += " held / planned throws | over-fast: M_A > 0 (model) → B unloads (plant), ms; verdict |"
     print(head)
     print("|" + "---|" * (head.count("|") - 1))
     for r in rows:
         if r["verdict"] != "accepted":
             print(f"| {r['shape']} | {r['verdict']} |" + " |" * (head.count("|") - 3))
             continue
-        c = v = ratio = "exact"
+        t = v = ratio = "—"
         if "coacd" in r:
-            c = f"{err(r['coacd'].error)}, {r['t_coacd']:.2f} s"
+            t = f"{r['t_coacd']:.2f} s"
             n, ev = r["vhacd"]
             v = f"{n}, {err(ev)}, {r['t_vhacd']:.2f} s"
             ratio = f"{r['t_vhacd'] / r['t_coacd']:.2f}"
-        line = f"| {r['shape']} | accepted | {r['cell']} | {c} | {v} | {ratio} |"
+        line = f"| {r['shape']} | accepted | {r['cell']} | {err(r['error'])} | {t} | {v} | {ratio} |"
         if args.grasp:
             o = r["onset"]
-            line += f" {r['held']} | {o.t_model * 1e3:.1f} → {o.t_plant * 1e3:.1f} ({(o.t_plant - o.t_model) * 1e3:+.1f}) |"
+            line += (f" {r['held']} | {o.t_model * 1e3:.1f} → {o.t_plant * 1e3:.1f} ({(o.t_plant - o.t_model) * 1e3:+.1f});"
+                     f" {o.state} at {o.t_lost * 1e3:.1f} |")
         print(line)
     return 0
 

@@ -4,6 +4,7 @@ Used by ``tests/test_mesh_parts.py`` and ``tools/bench_decompose.py --grasp``.
 
 - :func:`held_throw`: the convex planner's throw to the first of :data:`GOALS` the model can plan (there the
   nominal model says the grasp holds, with margins), thrown on the default plant; its grasp state.
+  :func:`held_throws`: the same for every goal of :data:`GOALS` the model plans.
 - :func:`rolling_onset`: a deliberately over-fast motion (θ̇ ramped to 11 rad/s in 0.12 s from θ = −0.2 rad,
   then coasting) on a plant whose part is as modelled (no mass or inertia error) and whose plate friction (10)
   does not give way first. The model's M_A is evaluated on the arm's *actual* motion in the plant (θ, θ̇, and θ̈
@@ -52,6 +53,25 @@ def held_throw(layout, part, spec=None):
             with Plant(spec or plant_spec(layout), part_body(part)) as plant:
                 return goal, plant.throw(command_from_plan(result, model, 0.005)).grasp
     return None
+
+
+def held_throws(layout, part, spec=None) -> list[tuple[tuple, str | None]]:
+    """(goal, the plant's grasp state, or None where the model plans no throw) for every goal of :data:`GOALS`."""
+    from cell.plan import plan
+    from cell.run.sim_thrower import command_from_plan
+    from cell.sim.plant import Plant
+    from cell.sim.settings import part_body, plant_spec
+    from cell.task import throw_model
+
+    model, spec, body, out = throw_model(layout, part), spec or plant_spec(layout), part_body(part), []
+    for goal in GOALS:
+        result = plan(model, goal)
+        if not result.feasible:
+            out.append((goal, None))
+            continue
+        with Plant(spec, body) as plant:
+            out.append((goal, plant.throw(command_from_plan(result, model, 0.005)).grasp.state))
+    return out
 
 
 def rolling_onset(layout, part) -> Onset:
