@@ -85,6 +85,24 @@ def test_a_pose_named_by_its_face_normal(tmp_path):
     assert "the mesh rests on down [0.3443, 0, 0.9389] (margin 15.0 mm" in line
 
 
+@pytest.mark.parametrize("suffix", ["obj", "ply", "off", "glb"])
+def test_every_mesh_format_gives_the_part_its_stl_gives(project, tmp_path, suffix):
+    """The same wedge in each format trimesh writes: the same mass, resting geometry and pieces as from the STL."""
+    import trimesh
+
+    stl = load_part(project / "parts" / "wedge.yaml")
+    (tmp_path / "meshes").mkdir()
+    trimesh.load_mesh(project / "parts" / "meshes" / "wedge.stl").export(tmp_path / "meshes" / f"wedge.{suffix}")
+    path = tmp_path / "w.yaml"
+    path.write_text((project / "parts" / "wedge.yaml").read_text().replace("wedge.stl", f"wedge.{suffix}"))
+    part = load_part(path)
+    assert part.mass == pytest.approx(stl.mass, rel=1e-9)
+    a, b = part.geometry("rest"), stl.geometry("rest")
+    assert (a.l_A, a.l_B, a.height) == pytest.approx((b.l_A, b.l_B, b.height), abs=1e-9)
+    assert part.pieces.method == stl.pieces.method == "hull"
+    assert np.allclose(np.sort(part.pieces.vertices[0], axis=0), np.sort(stl.pieces.vertices[0], axis=0), atol=1e-9)
+
+
 # --------------------------------------------------------------------------- the pieces: one shape for both
 
 
