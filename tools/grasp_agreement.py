@@ -38,40 +38,33 @@ class Onset:
     M_B_min: float  # N m, the model's smallest M_B (> 0: it does not roll about B)
 
 
-def held_throw(layout, part, spec=None):
-    """(goal, the plant's grasp report) of the first goal the model plans; None if it plans none."""
+def _throws(layout, part, spec=None):
+    """(goal, the plant's grasp report, or None where the model plans no throw) for each of :data:`GOALS`, lazily."""
     from cell.plan import plan
     from cell.run.sim_thrower import command_from_plan
     from cell.sim.plant import Plant
     from cell.sim.settings import part_body, plant_spec
     from cell.task import throw_model
 
-    model = throw_model(layout, part)
+    model, spec, body = throw_model(layout, part), spec or plant_spec(layout), part_body(part)
     for goal in GOALS:
         result = plan(model, goal)
-        if result.feasible:
-            with Plant(spec or plant_spec(layout), part_body(part)) as plant:
-                return goal, plant.throw(command_from_plan(result, model, 0.005)).grasp
-    return None
+        if not result.feasible:
+            yield goal, None
+            continue
+        with Plant(spec, body) as plant:  # closed before the yield: a caller may stop at the first
+            grasp = plant.throw(command_from_plan(result, model, 0.005)).grasp
+        yield goal, grasp
+
+
+def held_throw(layout, part, spec=None):
+    """(goal, the plant's grasp report) of the first goal the model plans; None if it plans none."""
+    return next(((goal, grasp) for goal, grasp in _throws(layout, part, spec) if grasp is not None), None)
 
 
 def held_throws(layout, part, spec=None) -> list[tuple[tuple, str | None]]:
     """(goal, the plant's grasp state, or None where the model plans no throw) for every goal of :data:`GOALS`."""
-    from cell.plan import plan
-    from cell.run.sim_thrower import command_from_plan
-    from cell.sim.plant import Plant
-    from cell.sim.settings import part_body, plant_spec
-    from cell.task import throw_model
-
-    model, spec, body, out = throw_model(layout, part), spec or plant_spec(layout), part_body(part), []
-    for goal in GOALS:
-        result = plan(model, goal)
-        if not result.feasible:
-            out.append((goal, None))
-            continue
-        with Plant(spec, body) as plant:
-            out.append((goal, plant.throw(command_from_plan(result, model, 0.005)).grasp.state))
-    return out
+    return [(goal, None if grasp is None else grasp.state) for goal, grasp in _throws(layout, part, spec)]
 
 
 def rolling_onset(layout, part) -> Onset:
