@@ -29,8 +29,8 @@ MAX_ERRORS = 100  # problems listed per file; the rest are counted in one more l
 MAX_MESH_BYTES = 32 * MiB  # an ASCII STL of MAX_MESH_FACES triangles is ~25 MB
 MAX_MESH_FACES = 100_000  # triangles; loading, the closed-volume check and the hull take ~0.6 s at this size
 MIN_MESH_EXTENT_M = 1e-4  # a part is at least 0.1 mm across along each of its axes (no slivers of 1e-300 m)
-MESH_FORMATS = ("obj", "stl", "ply", "off", "glb")
-MAX_DECOMPOSED_FACES = 5_000  # a concave mesh with slanted faces goes to CoACD: ~15 s at 800 faces, ~80 s at 4,800 (busy)  # self-contained formats: no file a mesh could pull in from elsewhere
+MESH_FORMATS = ("obj", "stl", "ply", "off", "glb")  # self-contained formats: no file a mesh could pull in from elsewhere
+MAX_DECOMPOSED_FACES = 5_000  # a concave mesh with slanted faces goes to CoACD: ~15 s at 800 faces, ~80 s at 4,800 (busy)
 
 # --- command-line values
 MAX_ARGUMENT = 1e6  # any real number on the command line, in magnitude (goals in m, deg, m/s; tolerances)
