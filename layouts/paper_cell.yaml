@@ -43,9 +43,11 @@ plant:
 # The arm's plate sweeps a disc of radius 310 mm: nothing may stand in it.
 conveyor:
   rate_per_min: 6               # one part every 10 s
-  load_angle_deg: -45           # the arm waits pointing down-right while a part is set onto it ...
-  radius_mm: 200                # ... with its CoM 200 mm from the pivot
-  end: {x_mm: 254.6, y_mm: -254.6, angle_deg: -45}   # the belt's discharge end, 360 mm out along the arm; it runs away at -45°
+  load_angle_deg: -30           # the arm waits pointing down-right while a carrier sets a part from the belt onto its
+                                # plate (at -45° the H, its CoM 25 mm above legs 50 mm apart, would tip off the plate)
+  radius_mm: 200                # where the plate waits without a throw to come (a part is set down at its throw's radius)
+  end: {x_mm: 254.6, y_mm: -254.6, angle_deg: -45}   # the belt's discharge end, 360 mm from the pivot; it runs away at -45°
+  buffer: 4                     # parts that may wait at the belt's end; more: the conveyor outruns the arm (an error)
   length_mm: 400
   thickness_mm: 40
 

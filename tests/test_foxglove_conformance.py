@@ -106,7 +106,7 @@ def _json_messages(path):
 
 def test_every_message_of_a_run_fits_its_schema(paper_log):
     """The schema as the log carries it parses; every message fits its field list and its required keys."""
-    parsed, seen, keys = {}, {}, {}
+    parsed, seen, keys, phases = {}, {}, {}, set()
     for schema, topic, msg in _json_messages(paper_log):
         if schema.id not in parsed:
             assert schema.encoding == "jsonschema"
@@ -117,8 +117,14 @@ def test_every_message_of_a_run_fits_its_schema(paper_log):
         validator.validate(msg)
         seen[topic] = seen.get(topic, 0) + 1
         keys.setdefault(topic, set()).update(msg)
+        if topic == "/arm/state":
+            phases.add(msg["phase"])
     assert set(seen) == {"/arm/state", "/arm/grasp", "/plan", "/camera/markers", "/camera/fit", "/learning",
-                         "/job/goals", "/contacts", "/outcome", "/summary"}
+                         "/job/goals", "/contacts", "/cycle", "/outcome", "/summary"}
+    # the production cell's cycle, phase by phase; the queue and the rate in the summary
+    assert {"load", "carry", "dwell", "motion", "brake", "return"} <= phases  # (one part: it never waits)
+    assert {"wait_s", "load_s", "carry_s", "throw_s", "brake_s", "return_s", "settle_s"} <= keys["/cycle"]
+    assert {"throughput"} <= keys["/summary"]
     # what a user plots is there: θ against θ_ref, the grasp margins, the errors per trial
     assert {"theta", "theta_ref", "theta_dot_ref"} <= keys["/arm/state"]
     assert {"margin_N", "margin_M_A", "margin_M_B", "margin_M_A_plant"} <= keys["/arm/grasp"]

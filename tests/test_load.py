@@ -301,7 +301,7 @@ def test_several_errors_at_once(cwd):
         "layouts/bad.yaml:8:3: arm.viscous_friction_Nms: must be a number (got 'yes')",
         "layouts/bad.yaml:9:3: arm.thrower_plate.radius_max_mm: required key missing",
         "layouts/bad.yaml:9:56: arm.thrower_plate.radus_max_mm: unknown key (did you mean 'radius_max_mm'? "
-        "allowed: thickness_mm, radius_min_mm, radius_max_mm)",
+        "allowed: thickness_mm, radius_min_mm, radius_max_mm, friction)",
         "layouts/bad.yaml:11:3: arm.colour: unknown key (allowed: plate, pivot_offset_mm, extra_inertia_kgm2, "
         "theta_min_deg, theta_max_deg, theta_dot_max_deg_s, torque, viscous_friction_Nms, thrower_plate, stoppers)",
     ]

@@ -4,10 +4,13 @@ Foxglove and Lichtblick clear the 3-D scene on a seek and fill it again with
 the latest message of each topic at or before t (``getBackfillMessages`` of
 their MCAP sources) and the transforms up to t (``/tf`` is preloaded); see
 :mod:`cell.run.emit`. This test rebuilds that view from a real log of the
-paper's two jobs and checks it against the run's own record: the bodies of
-the job's scene, the joint angle on ``/arm/state``, the parts placed within
-the landing tolerance of their compiled goals, the part on the arm at the
-planned radius, the part in flight among its camera markers.
+paper's two jobs, at an instant of every phase of the cell's cycle (loading,
+carry, rest at the start, throw, brake, return, waiting for a part) in the
+teach phase and in production, and checks it against the run's own record:
+the bodies of the job's scene, the joint angle on ``/arm/state``, the part
+on the arm at the planned radius while it is carried and thrown, in flight
+among its camera markers after release, the parts waiting at the belt's end
+on the belt, the parts placed within the landing tolerance of their goals.
 """
 
 from __future__ import annotations
@@ -22,14 +25,16 @@ from cell.model import frames
 from cell.run import RunOptions, run_job
 from cell.run.scene3d import static_bodies
 from cell.task.compile.job import load_job
+from cell.task.files.units import MM
 
 ROOT = Path(__file__).resolve().parents[1]
-SEEKS = {"sort_three": (1.0, 5.0, 9.0), "assemble_ht": (1.0, 5.0, 8.0)}
+SEEKS = ("sort_three", "assemble_ht")
 SCENE = ("/scene/cell", "/scene/arm", "/scene/parts", "/scene/flights")
 ALL, MATCHING_ID = 1, 0  # foxglove.SceneEntityDeletion.Type
+PHASES = ("load", "carry", "dwell", "motion", "brake", "return", "hold", "wait")
 
 
-@pytest.fixture(scope="module", params=sorted(SEEKS))
+@pytest.fixture(scope="module", params=SEEKS)
 def run_log(request, tmp_path_factory):
     job = ROOT / "tasks" / f"{request.param}.yaml"
     out = tmp_path_factory.mktemp("seek") / f"{request.param}.mcap"
@@ -93,21 +98,46 @@ def _world_pose(tf: dict, frame: str) -> tuple[np.ndarray, np.ndarray]:
     return p, R
 
 
+def seek_times(messages) -> list[int]:
+    """An instant in the middle of the first run of every arm phase, in the teach phase and in production."""
+    runs, last = {}, None
+    for m in messages:
+        if m.topic != "/arm/state":
+            continue
+        key = (m.message["phase"], m.message["throw"] == "production" or m.message["throw"] == "wait")
+        if key != last:
+            runs.setdefault(key, []).append([m.log_time, m.log_time])
+            last = key
+        runs[key][-1][1] = m.log_time
+    return sorted((a + b) // 2 for spans in runs.values() for a, b in spans[:1])
+
+
 def test_a_seek_shows_the_whole_cell_as_it_is(run_log):
     name, job, messages = run_log
     statics = {f"{b.kind}/{b.name}" for b in static_bodies(job.scene)}
     fixtures = {f"fixture/{f.name}" for f in job.scene.fixtures}
     assert statics >= {f"pallet/{p.name}" for p in job.scene.pallets} and statics
     goals = {m.message["order"]: m.message for m in messages if m.topic == "/job/goals"}
+    cycles = {m.message["order"]: m.message for m in messages if m.topic == "/cycle"}
+    placed = {m.message["order"] for m in messages if m.topic == "/outcome" and m.message["success"]}
     arm_state = {m.log_time: m.message for m in messages if m.topic == "/arm/state"}
-    for t_s in SEEKS[name]:
-        t_ns = int(t_s * 1e9)
+    cv = job.layout.data.conveyor
+    belt_end = np.array([cv.end.x_mm, cv.end.y_mm]) * MM
+    belt_dir = np.array([np.cos(np.radians(cv.end.angle_deg)), np.sin(np.radians(cv.end.angle_deg))])
+    times = seek_times(messages)
+    phases_seen = {arm_state[max(k for k in arm_state if k <= t)]["phase"] for t in times}
+    assert {"load", "carry", "dwell", "motion", "brake", "return"} <= phases_seen, phases_seen
+    for t_ns in times:
+        t_s = t_ns * 1e-9
         shown, tf, latest = seen_after_seek(messages, t_ns)
-        assert shown.keys() == seen_while_playing(messages, t_ns).keys(), f"{name} t = {t_s}: seeking ≠ playing"
-        current = latest["/plan"].message
-        entered = {m.message["order"] for m in messages if m.topic == "/plan" and m.log_time <= t_ns}
-        expected = statics | fixtures | {"arm"} | {f"part/{o}" for o in entered} | {f"flight/{current['order']}/planned"}
-        assert expected <= shown.keys(), f"{name} t = {t_s}: missing {sorted(expected - shown.keys())}"
+        where = f"{name} t = {t_s:.3f} s"
+        assert shown.keys() == seen_while_playing(messages, t_ns).keys(), f"{where}: seeking ≠ playing"
+        state = latest["/arm/state"].message
+        arrived = {o for o, c in cycles.items() if c["arrival_s"] <= t_s + 1e-9}
+        expected = statics | fixtures | {"arm"} | {f"part/{o}" for o in arrived}
+        if state["throw"].startswith("trial"):
+            expected |= {f"teach/{state['order']}"}
+        assert expected <= shown.keys(), f"{where}: missing {sorted(expected - shown.keys())}"
         # every body drawn in a frame the transforms place in the world; moving bodies follow their frame
         for e in shown.values():
             if e.frame_id != "world":
@@ -119,26 +149,34 @@ def test_a_seek_shows_the_whole_cell_as_it_is(run_log):
         t_tf = latest["/tf"].log_time
         theta = arm_state[t_tf]["theta"]
         _, R_arm = _world_pose(tf, "arm")
-        assert np.allclose(R_arm, frames.rotation_world(theta), atol=1e-9), f"{name} t = {t_s}: the arm's angle"
+        assert np.allclose(R_arm, frames.rotation_world(theta), atol=1e-9), f"{where}: the arm's angle"
 
-        # parts placed before: where their goals are, within the landing tolerance
-        for order in entered - {current["order"]}:
-            p, _ = _world_pose(tf, f"part/{order}")
-            goal = frames.plane_to_world(np.array([goals[order]["x"], goals[order]["y"]]))
-            assert np.linalg.norm(p - goal) < 5.5e-3, f"{name} t = {t_s}: part {order} is {np.linalg.norm(p - goal)} m off"
+        # parts waiting at the belt's end: on the belt, in line behind its end; parts placed: at their goals
+        for o in arrived:
+            p = frames.world_to_plane(_world_pose(tf, f"part/{o}")[0])
+            if t_s < cycles[o]["start_s"] - 1e-9:
+                along = (p - belt_end) @ belt_dir
+                assert 0.0 < along < cv.length_mm * MM, f"{where}: part {o} waits {along} m along the belt"
+            elif o in placed and t_s >= cycles[o]["end_s"]:
+                goal = np.array([goals[o]["x"], goals[o]["y"]])
+                assert np.linalg.norm(p - goal) < 5.5e-3, f"{where}: part {o} is {np.linalg.norm(p - goal)} m off"
 
-        # the part of the throw under way: on the arm at the planned radius, or in flight among its markers
-        p, _ = _world_pose(tf, f"part/{current['order']}")
-        state = arm_state[t_tf]
-        if state["throw"] == current["throw"] and state["phase"] != "brake":
+        # the part of the cycle under way: on the arm at the planned radius while carried and thrown, else flying
+        if state["throw"] == "wait":
+            continue
+        frame = f"teach/{state['order']}" if state["throw"].startswith("trial") else f"part/{state['order']}"
+        p, _ = _world_pose(tf, frame)
+        plan = latest["/plan"].message  # written as the cycle starts, with its loading
+        assert plan["order"] == state["order"] and plan["throw"] == state["throw"], where
+        if state["phase"] in ("carry", "dwell", "motion"):
             u, _, v = R_arm.T @ p  # arm frame: x along u, z along v
-            plan = current["plan"]
-            assert abs(u - plan["release"]["radius"]) < 3e-3 and abs(v - plan["part"]["d"]) < 3e-3, (name, t_s, u, v)
-        else:
+            assert abs(u - plan["plan"]["release"]["radius"]) < 3e-3 and abs(v - plan["plan"]["part"]["d"]) < 3e-3, \
+                (where, state["phase"], u, v)
+        elif state["phase"] in ("brake", "return"):
             markers = [m for m in messages if m.topic == "/camera/markers" and t_tf - 4e6 <= m.log_time <= t_tf]
             for m in markers:
                 centre = np.mean([[q["x"], q["y"]] for q in m.message["points"]], axis=0)
-                assert np.linalg.norm(frames.world_to_plane(p) - centre) < 0.05, (name, t_s)
+                assert np.linalg.norm(frames.world_to_plane(p) - centre) < 0.05, where
 
 
 def test_production_flights_stay_and_parts_never_thrown_leave(run_log):

@@ -122,6 +122,7 @@ class CompileProbe:
 
     def __init__(self, workers: int):
         self.workers = workers
+        self.compiled = None  # the job as compiled in the run (a peer run reuses it)
         self.t = defaultdict(float)
         self.n = defaultdict(int)
         self.bodies = defaultdict(int)
@@ -155,8 +156,12 @@ class CompileProbe:
 
         compile_job = comp.compile_job
         saved.append((comp, "compile_job", compile_job))
-        comp.compile_job = lambda job, options=comp.CompileOptions(): compile_job(
-            job, dataclasses.replace(options, workers=self.workers))
+
+        def compile_kept(job, options=comp.CompileOptions(), **kwargs):
+            self.compiled = compile_job(job, dataclasses.replace(options, workers=self.workers), **kwargs)
+            return self.compiled
+
+        comp.compile_job = compile_kept
         wrap(comp, "_score_all", "score", count=lambda cache: len(cache or ()))
         wrap(comp, "solve_goal", "solve")
         wrap(comp, "assign", "assign")
@@ -196,6 +201,70 @@ def timed_run(job, out, images, seed, probe: CompileProbe | None = None):
     return result, time.perf_counter() - t
 
 
+def cell_line(result) -> str:
+    """The production cell's numbers, in simulated time: rate, sustainable rate, utilisation, queue, teach phase."""
+    tp = result.throughput
+    if tp is None:
+        return "cell: no throughput (no conveyor, or interrupted)"
+    return (f"cell (simulated): {tp.parts_per_min:5.1f} parts/min at the conveyor's {tp.conveyor_rate_per_min:g}/min, "
+            f"sustainable {tp.sustainable_per_min:5.1f}/min (mean cycle {tp.mean_cycle:.2f} s), arm busy "
+            f"{100 * tp.utilisation:3.0f} %, longest queue {tp.longest_queue} (buffer {tp.buffer}), teach phase "
+            f"{tp.teach_s:.1f} s, production {tp.span:.1f} s" + (f"; STOPPED: {tp.overflow}" if tp.overflow else ""))
+
+
+def learning_stats(result, skip_first: int = 3) -> dict:
+    """Trials per part, nests taught without a trial, and how often the first throw at a nest (a trial's, or the
+    production throw of a nest that needed none) was within the tolerance a throw must hit to place the part
+    (half the landing tolerance; ẏ 0.05 m/s) and within the paper's learning tolerance, after the first ``skip_first``."""
+    from cell.learn import TargetTolerance
+    from cell.run.orchestrate import PLACEMENT_SHARE, PLACEMENT_YDOT_MPS
+
+    layout_tol = (5e-3, 2.0)  # the generated layouts keep the paper cell's landing tolerance (5 mm, 2°)
+    place = TargetTolerance(PLACEMENT_SHARE * layout_tol[0], math.radians(PLACEMENT_SHARE * layout_tol[1]), PLACEMENT_YDOT_MPS)
+    paper = TargetTolerance()
+    firsts, skipped = [], 0
+    for p in sorted(result.parts, key=lambda p: p.order)[skip_first:]:
+        teach = p.details.get("teach") or {}
+        skipped += bool(teach.get("skipped"))
+        e = teach.get("first_error")
+        if e is None:
+            firsts.append((False, False))
+            continue
+        within = lambda t: (e["position_mm"] <= t.position_m * 1e3 and e["phi_deg"] <= math.degrees(t.phi_rad)  # noqa: E731
+                            and e["ydot_mps"] <= t.ydot_mps)
+        firsts.append((within(place), within(paper)))
+    n = max(len(result.parts), 1)
+    later = max(len(firsts), 1)
+    return {"trials_per_part": sum(p.trials for p in result.parts) / n, "skipped": skipped, "later": len(firsts),
+            "first_within": sum(a for a, _ in firsts) / later, "first_within_paper": sum(b for _, b in firsts) / later}
+
+
+def learning_line(label: str, stats: dict) -> str:
+    return (f"{label}: {stats['trials_per_part']:.2f} trials per part; of the {stats['later']} nests after the first three, "
+            f"{stats['skipped']} needed no trial, the first throw within the placing tolerance at "
+            f"{100 * stats['first_within']:.0f} % (within the paper's 2.5 mm, 0.1°, 0.01 m/s at "
+            f"{100 * stats['first_within_paper']:.0f} %)")
+
+
+def peer_run(job_path, compiled, seed: int, carry_over: bool):
+    """The compiled job run again on the plant without a log (a sweep's NullLogger), learning as asked."""
+    from cell.plan import reset_caches
+    from cell.run import RunOptions
+    from cell.run.orchestrate import JobRun
+    from cell.run.result import RunResult, Timing
+    from cell.sweep.sample import NullLogger
+    from cell.task.compile.job import load_job
+
+    reset_caches()
+    job = load_job(job_path)
+    t = time.perf_counter()
+    jr = JobRun(job, compiled, NullLogger(), RunOptions(seed=seed, images=False, carry_over=carry_over))
+    outcomes = jr.run()
+    result = RunResult(job.name, "", job.layout.data.capture, tuple(outcomes), Timing(plan=jr.wall_plan, simulate=jr.wall_sim),
+                       seed, False, jr.throughput)
+    return result, time.perf_counter() - t
+
+
 def split_line(label: str, result, wall: float, per: int, size_mb: float) -> str:
     t = result.timing
     other = wall - (t.load + t.compile + t.plan + t.simulate + t.log + t.render)
@@ -225,6 +294,7 @@ def main() -> int:
     ap.add_argument("--rule", choices=("vertical", "clear"), default="vertical", help="the generated jobs' ẏ rule")
     ap.add_argument("--workers", type=int, default=2, help="processes that score nests (1: in this process, and probed)")
     ap.add_argument("--keep", metavar="DIR", help="write the generated projects here and keep them")
+    ap.add_argument("--no-peer", action="store_true", help="skip the peer run of the largest job with the paper's learning")
     args = ap.parse_args()
     folder = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="bench_run_"))
     head = f"{'job':<12} {'placed':>7} {'wall':>9} {'load':>6} {'compile':>6} {'plan':>6} {'sim':>6} {'log':>6} {'render':>6} {'other':>6}"
@@ -232,6 +302,7 @@ def main() -> int:
     out = folder / "sort_three.mcap"
     result, wall = timed_run(ROOT / "tasks" / "sort_three.yaml", out, None, args.seed)
     print(split_line("sort_three", result, wall, len(result.parts), out.stat().st_size / 1e6), flush=True)
+    print("    " + cell_line(result), flush=True)
 
     print(f"\n{head}")
     first = None  # (size, its per-part costs)
@@ -255,6 +326,17 @@ def main() -> int:
         for line in probe.lines(result.timing.compile):
             print("    " + line)
         print("    " + sim_line(result))
+        print("    " + cell_line(result))
+        stats = learning_stats(result)
+        print("    " + learning_line("learning, carried over", stats), flush=True)
+        if n == max(args.sizes) and not args.no_peer and probe.compiled is not None:
+            peer, peer_wall = peer_run(job, probe.compiled, args.seed, carry_over=False)
+            paper = learning_stats(peer)
+            print("    " + learning_line(f"peer, the paper's learning at every nest ({peer_wall:.0f} s)", paper))
+            print(f"    carried over × paper's: trials per part "
+                  f"{stats['trials_per_part'] / max(paper['trials_per_part'], 1e-9):.2f}, placed "
+                  f"{sum(p.success for p in result.parts)} vs {sum(p.success for p in peer.parts)}, plan + simulate "
+                  f"{(result.timing.plan + result.timing.simulate) / max(peer.timing.plan + peer.timing.simulate, 1e-9):.2f}")
         failed = [p for p in result.parts if not p.success]
         for p in failed[:8]:
             print(f"    #{p.order} → {p.target or '—'}: {p.reason}")

@@ -3,7 +3,9 @@
 - ``arm.png``      θ(t) of every throw against its reference, one panel per part (Fig. 4);
 - ``learning.png`` the error per trial in position, orientation and ẏ, measured and true (Fig. 7);
 - ``grasp.png``    N, M_A, M_B of the production throws: nominal model vs the plant's contacts (Fig. 5);
-- ``flights.png``  the production flights in the throwing plane with the cell (Figs. 10, 11).
+- ``flights.png``  the production flights in the throwing plane with the cell (Figs. 10, 11);
+- ``timeline.png`` the run's timeline, a Gantt chart of the cell's cycles: each part's teach trials, then its
+  production cycle phase by phase (wait at the belt's end, load, carry, throw, brake, return, settle).
 """
 
 from __future__ import annotations
@@ -29,10 +31,13 @@ def add_parser(sub) -> None:
     p.set_defaults(run=run)
 
 
-FIGURES = ("arm.png", "learning.png", "grasp.png", "flights.png")
+FIGURES = ("arm.png", "learning.png", "grasp.png", "flights.png", "timeline.png")
 
 
-ARM_STATE = {"order": (int,), "throw": (str,), "theta": (float,), "theta_ref": (float, None)}
+ARM_STATE = {"order": (int, None), "throw": (str,), "theta": (float,), "theta_ref": (float, None)}  # no order: waiting
+PHASES = ("wait", "load", "carry", "throw", "brake", "return", "settle")
+CYCLE = {"order": (int,), "part": (str,), "arrival_s": (float,), "start_s": (float,), "end_s": (float,),
+         **{f"{k}_s": (float,) for k in PHASES}}
 GRASP = {"order": (int,), "throw": (str,), **{k: (float, None) for k in
                                              ("N_model", "M_A_model", "M_B_model", "N_plant", "M_A_plant", "M_B_plant")}}
 LEARNING = {"order": (int,), "part": (str,), "trial": (int,), "error_measured": (dict, None), "error_true": (dict, None)}
@@ -49,10 +54,16 @@ def collect(path) -> dict:
     arm = defaultdict(lambda: defaultdict(lambda: {"t": [], "theta": [], "theta_ref": []}))
     grasp = defaultdict(lambda: defaultdict(list))
     learning = defaultdict(list)
-    boxes, flights, names = [], {}, {}
-    for m in iter_log(path, topics=["/arm/state", "/arm/grasp", "/learning", *SCENE_TOPICS, "/outcome"]):
+    boxes, flights, names, cycles = [], {}, {}, {}
+    teach = defaultdict(lambda: defaultdict(lambda: [np.inf, -np.inf]))  # order → trial → [first, last] time
+    for m in iter_log(path, topics=["/arm/state", "/arm/grasp", "/learning", *SCENE_TOPICS, "/outcome", "/cycle"]):
         if m.topic == "/arm/state":
             msg = checked(m, ARM_STATE)
+            if msg.get("order") is None:  # the arm waiting at the load pose
+                continue
+            if msg["throw"] != "production":
+                span = teach[msg["order"]][msg["throw"]]
+                span[0], span[1] = min(span[0], m.log_time / 1e9), max(span[1], m.log_time / 1e9)
             a = arm[msg["order"]][msg["throw"]]
             a["t"].append(m.log_time / 1e9)
             a["theta"].append(msg["theta"])
@@ -83,9 +94,13 @@ def collect(path) -> dict:
         elif m.topic == "/outcome":
             msg = checked(m, OUTCOME)
             names[msg["order"]] = f"{msg['part']} → {msg.get('target')}"
+        elif m.topic == "/cycle":
+            msg = checked(m, CYCLE)
+            cycles[msg["order"]] = msg
     if not arm:
         raise LogError("holds no arm motion to draw (no /arm/state messages: the run stopped before its first throw)")
-    return {"arm": arm, "grasp": grasp, "learning": learning, "boxes": boxes, "flights": flights, "names": names}
+    return {"arm": arm, "grasp": grasp, "learning": learning, "boxes": boxes, "flights": flights, "names": names,
+            "cycles": cycles, "teach": teach}
 
 
 def _scene(msg, boxes: list, flights: dict) -> None:
@@ -181,8 +196,42 @@ def figures(data: dict, out: Path) -> list[Path]:
     ax.legend(fontsize=7)
     fig.tight_layout()
     written.append(_save(fig, out / "flights.png"))
+    written.append(_save(timeline(plt, data), out / "timeline.png"))
     plt.close("all")
     return written
+
+
+PHASE_COLOURS = {"wait": "#d9d9d9", "load": "#8da0cb", "carry": "#66c2a5", "throw": "#fc8d62", "brake": "#e78ac3",
+                 "return": "#a6d854", "settle": "#ffd92f"}
+
+
+def timeline(plt, data):
+    """A Gantt chart of the run: per part, its teach trials, then its production cycle by phase."""
+    orders = sorted(set(data["cycles"]) | set(data["teach"]))[:MAX_REPORT_PANELS * 5]
+    fig, ax = plt.subplots(figsize=(12, 1.0 + 0.35 * max(len(orders), 1)))
+    for row, order in enumerate(orders):
+        for label, (a, b) in sorted(data["teach"].get(order, {}).items(), key=lambda kv: kv[1][0]):
+            if np.isfinite(a):
+                ax.broken_barh([(a, b - a)], (row - 0.3, 0.6), color="#bdd7e7", ec="#6baed6", lw=0.5)
+        c = data["cycles"].get(order)
+        if c is None:
+            continue
+        t = c["arrival_s"]
+        for k in PHASES:
+            d = c[f"{k}_s"]
+            if d > 0:
+                ax.broken_barh([(t, d)], (row - 0.3, 0.6), color=PHASE_COLOURS[k])
+            t += d
+    ax.set_yticks(range(len(orders)), [f"#{o} {data['names'].get(o, '')}" for o in orders], fontsize=7)
+    ax.invert_yaxis()
+    ax.set_xlabel("t [s] on the run's clock")
+    handles = [plt.Rectangle((0, 0), 1, 1, color="#bdd7e7", ec="#6baed6")] + \
+              [plt.Rectangle((0, 0), 1, 1, color=PHASE_COLOURS[k]) for k in PHASES]
+    ax.legend(handles, ["teach trial"] + list(PHASES), fontsize=7, ncol=8, loc="upper center",
+              bbox_to_anchor=(0.5, -0.35 if len(orders) < 6 else -0.08), frameon=False)
+    ax.set_title("the cell's timeline: teach trials, then production cycles by phase", fontsize=9)
+    fig.tight_layout()
+    return fig
 
 
 def _save(fig, path: Path) -> Path:

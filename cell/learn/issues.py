@@ -20,9 +20,10 @@ CAMERA_OUTLIERS = "camera_outliers"  # markers the robust fit rejected as gross 
 FLIGHT_DISTURBED = "flight_disturbed"  # frames in a row that do not fit a free flight (the part touched something)
 GRASP_LOST = "grasp_lost"  # the part slipped, rolled or lifted on the arm before the commanded release
 DIVERGED = "diverged"  # the measured error grew trial after trial: learning stopped
+MISLOADED = "misloaded"  # a part from the conveyor settled out of pose on the arm: not thrown, another was loaded
 
 KINDS = (PLANNER_ERROR, PLANNER_TIMEOUT, PLAN_FAILED, VIRTUAL_GOAL_UNREACHABLE, NO_MEASUREMENT, FRAMES_DROPPED,
-         CAMERA_OUTLIERS, FLIGHT_DISTURBED, GRASP_LOST, DIVERGED)
+         CAMERA_OUTLIERS, FLIGHT_DISTURBED, GRASP_LOST, DIVERGED, MISLOADED)
 
 
 @dataclass(frozen=True)

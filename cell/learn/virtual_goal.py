@@ -230,9 +230,17 @@ def learn(
     thrower: Thrower,
     planner: Planner | None = None,
     options: LearnOptions = LearnOptions(),
+    start=None,
 ) -> LearningRun:
-    """Learn to throw ``model``'s part to ``goal`` z_d = (x, y, φ, ẏ) [m, m, rad, m/s]."""
-    return _Learner(model, np.asarray(goal, float), thrower, planner or (lambda m, z: plan(m, z)), options).run()
+    """Learn to throw ``model``'s part to ``goal`` z_d = (x, y, φ, ẏ) [m, m, rad, m/s].
+
+    ``start``: the first virtual goal (None: the goal itself, as in the paper; e.g. a correction carried over
+    from other goals, :mod:`cell.learn.carryover`).
+    """
+    learner = _Learner(model, np.asarray(goal, float), thrower, planner or (lambda m, z: plan(m, z)), options)
+    if start is not None:
+        learner.virtual = np.asarray(start, float).copy()
+    return learner.run()
 
 
 class _Learner:
@@ -263,6 +271,11 @@ class _Learner:
     def trial(self, j: int) -> LearningRun | None:
         """Trial ``j``: the run if it ends here, else None (and the virtual goal moved for the next)."""
         result, note, issues = self.plan_virtual_goal(j)
+        if not result.feasible and j == 1 and not np.array_equal(self.virtual, self.goal) and not _broke(result):
+            # a first virtual goal from elsewhere (a carried-over correction) out of reach: start from the goal
+            self.virtual = self.goal.copy()
+            result, note, issues = self.plan_virtual_goal(j)
+            note = _join("the predicted first virtual goal was out of reach: from the goal", note)
         if not result.feasible:
             issues.append(Issue(_plan_issue(result), result.reason or result.status.value))
             self.trials.append(Trial(j, self.virtual.copy(), result, None, None, None, _join(note, "plan failed"), tuple(issues)))

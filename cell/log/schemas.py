@@ -62,7 +62,7 @@ _STATE = _obj({k: _num() for k in _STATE_KEYS}, _STATE_KEYS,
 _ERROR_KEYS = ("position_mm", "phi_deg", "ydot_mps")
 _ERROR = _obj({k: _num() for k in _ERROR_KEYS}, _ERROR_KEYS, "a goal error: |Δ(x, y)| [mm], |Δφ| [°], |Δẏ| [m/s]")
 _ISSUE = _obj({"kind": _str("planner_error, planner_timeout, plan_failed, virtual_goal_unreachable, no_measurement, "
-                            "frames_dropped, camera_outliers, flight_disturbed, grasp_lost, diverged"),
+                            "frames_dropped, camera_outliers, flight_disturbed, grasp_lost, diverged, misloaded"),
                "detail": _str()}, ("kind", "detail"))
 _FAULT = _obj({"order": _int(), "part": _str(), "kind": _ISSUE["properties"]["kind"],
                "trial": _int("the learning trial; left out for the production throw or the compile"),
@@ -134,18 +134,44 @@ _DETAILS = _obj({
     "production_grasp": _str(enum=_GRASP_STATES), "rest_speed_mps": _num(), "tilt_deg": _num(),
     "landed_after_release_s": _num(), "captured_at_s": _num(), "contacts": _array(_CONTACT), "faults": _array(_FAULT),
     "camera": _obj({k: _int() for k in _CAMERA_KEYS}, _CAMERA_KEYS, "the camera over the learning trials"),
+    "loading": _obj({"misloaded": _BOOL, "offset_mm": _num("from its place on the plate"), "along_mm": _num(),
+                     "off_mm": _num(), "turned_deg": _num(), "detail": _str()},
+                    ("misloaded", "offset_mm", "along_mm", "off_mm", "turned_deg", "detail"),
+                    "where the loading from the conveyor left the part on the plate"),
+    "teach": _obj({"trials": _int(), "skipped": _BOOL, "predicted_from": _int("measured throws the prediction rests on"),
+                   "correction": _STATE, "correction_std": _STATE, "first_error": _ERROR},
+                  ("trials", "skipped", "predicted_from"),
+                  "how the goal was taught: the correction predicted from the goals before it (ẑ_0 = z_d + correction), "
+                  "whether a trial was needed, the first throw's measured error"),
 })
 
 _GRASP_Q = ("N", "M_A", "M_B")
 
+_PHASE_KEYS = tuple(f"{k}_s" for k in ("wait", "load", "carry", "throw", "brake", "return", "settle"))
+_CYCLE = {"order": _int(), "part": _str(), "arrival_s": _num("at the belt's end, run clock"),
+          "start_s": _num("the carrier takes it"), "end_s": _num("the cell free again"), "cycle_s": _num(),
+          "misloaded": _BOOL, **{k: _num() for k in _PHASE_KEYS}}
+_CYCLE_KEYS = ("order", "part", "arrival_s", "start_s", "end_s", "cycle_s", "misloaded") + _PHASE_KEYS
+_THROUGHPUT = _obj({
+    "parts_per_min": _num(), "placed_per_min": _num(), "sustainable_per_min": _num("one part per mean cycle"),
+    "mean_cycle_s": _num(), "utilisation": _num("the cycles' share of production"), "longest_queue": _int(),
+    "longest_queue_at_s": _num(), "buffer": _int(), "conveyor_rate_per_min": _num(), "teach_s": _num(),
+    "production_start_s": _num(), "production_end_s": _num(), "overflow": _str("why production stopped; left out: it did not"),
+    "cycles": _array(_obj(_CYCLE, _CYCLE_KEYS))},
+    ("longest_queue", "buffer", "conveyor_rate_per_min", "teach_s", "production_start_s", "production_end_s", "cycles"),
+    "production's rate, the arm's utilisation and the queue at the belt's end; left out without a conveyor")
+
 JSON_SCHEMAS: dict[str, dict] = {
     "cell.ArmState": _root(
-        "cell.ArmState", "The joint at the control rate: state, reference (before release only) and torques.",
-        {**_THROW, "phase": _str(enum=("settle", "motion", "brake")), "theta": _num("rad"), "theta_dot": _num("rad/s"),
-         "tau": _num("N m"), "theta_ref": _num("rad; left out after release"),
-         "theta_dot_ref": _num("rad/s; left out after release"), "tau_limit": _num("ξ(|θ̇|) [N m]"),
+        "cell.ArmState", "The joint at the control rate: state, reference (where there is one) and torques. While the "
+        "arm waits at the load pose for a part (throw: wait) there is no part and no order.",
+        {**_THROW, "throw": _str('"trial <k>", "production" or "wait"'),
+         "phase": _str(enum=("wait", "load", "settle", "carry", "dwell", "motion", "brake", "return", "hold")),
+         "theta": _num("rad"), "theta_dot": _num("rad/s"),
+         "tau": _num("N m"), "theta_ref": _num("rad; left out without a reference (after release, but on the return)"),
+         "theta_dot_ref": _num("rad/s; likewise"), "tau_limit": _num("ξ(|θ̇|) [N m]"),
          "tau_friction": _num("N m")},
-        _THROW_KEYS + ("phase", "theta", "theta_dot", "tau", "tau_limit", "tau_friction"),
+        ("throw", "phase", "theta", "theta_dot", "tau", "tau_limit", "tau_friction"),
     ),
     "cell.Grasp": _root(
         "cell.Grasp", "The dynamic grasp before release: N [N], M_A, M_B [N m] of the nominal model along the "
@@ -206,11 +232,17 @@ JSON_SCHEMAS: dict[str, dict] = {
         {**_RUN_PART, "order": _int(), "capture": _str(enum=("physics", "ideal")), "learned": _BOOL, "details": _DETAILS},
         ("part", "order", "target", "success", "trials", "capture", "learned", "details"),
     ),
+    "cell.Cycle": _root(
+        "cell.Cycle", "One part's production cycle on the run clock [s]: its arrival at the belt's end, when the carrier "
+        "took it and when the cell was free again, and each phase's duration.",
+        _CYCLE, _CYCLE_KEYS,
+    ),
     "cell.RunSummary": _root(
         "cell.RunSummary", "The run's result: the `cell run --json` object without the wall clock and the log's path "
         "(those are in the file's metadata), so runs of one job and seed log the same payloads.",
         {"job": _str(), "parts": _array(_obj(_RUN_PART, ("part", "target", "success", "trials"))), "success": _BOOL,
-         "capture": _str(enum=("physics", "ideal")), "seed": _int(), "interrupted": _BOOL, "faults": _array(_FAULT)},
+         "capture": _str(enum=("physics", "ideal")), "seed": _int(), "interrupted": _BOOL, "faults": _array(_FAULT),
+         "throughput": _THROUGHPUT},
         ("job", "parts", "success", "capture", "seed", "interrupted", "faults"),
     ),
 }

@@ -75,6 +75,8 @@ class ArmModel:
     plate_thickness : m — the thin plate under the part: the part's resting
         face lies this far above the arm's top surface.
     stopper_height : m — height of the stoppers above the thin plate.
+    plate_friction : friction between a part and the thin plate's lining (the carry's no-slip row; the
+        throw relies on the stoppers, as the paper does).
     """
 
     inertia: float
@@ -89,6 +91,7 @@ class ArmModel:
     radius_max: float
     plate_thickness: float
     stopper_height: float
+    plate_friction: float = 1.2
 
     def __post_init__(self) -> None:
         if not (self.inertia > 0):

@@ -23,6 +23,8 @@ from functools import cached_property
 import numpy as np
 
 from .forms import ONE, TH, W, feature_derivatives, features
+from .arm import ArmModel, torque_form
+from .grasp import slip_form
 from .nominal import ThrowModel
 
 GROUPS = ("N", "M_A", "M_B", "theta", "theta_dot", "tau")
@@ -84,7 +86,27 @@ def throw_constraints(model: ThrowModel, radius: float) -> ConstraintSet:
         [m * g, m * g * part.l_A, m * g * part.l_B, np.pi / 2, arm.theta_dot_max, arm.torque_max]
     )
     grasp = model.grasp_forms(radius)
-    tau = model.torque_form(radius)
+    return _constraint_set(arm, scales, model.torque_form(radius), grasp)
+
+
+def carry_constraints(model: ThrowModel, radius: float) -> ConstraintSet:
+    """The throw's rows and one more of the grasp: ``slip`` (μN + F ≥ 0, the plate's friction holds the part
+    from sliding toward the outer stopper, normalised by m g), for carrying the part between rests."""
+    base = throw_constraints(model, radius)
+    part = model.part
+    row = slip_form(part, radius, model.d, model.gravity, model.arm.plate_friction) / base.scales[0]
+    return ConstraintSet(("slip",) + base.names, np.concatenate([[0], base.groups]), np.vstack([row, base.coeffs]),
+                         base.scales, np.concatenate([[0], base.speed_side]))
+
+
+def arm_constraints(arm: ArmModel, gravity: float) -> ConstraintSet:
+    """The rows of (7)–(9) for the arm alone, without a part (the grasp groups are empty; their scales are 1)."""
+    scales = np.array([1.0, 1.0, 1.0, np.pi / 2, arm.theta_dot_max, arm.torque_max])
+    return _constraint_set(arm, scales, torque_form(arm, 0.0, 0.0, 0.0, 0.0, gravity), None)
+
+
+def _constraint_set(arm: ArmModel, scales: np.ndarray, tau: np.ndarray, grasp: np.ndarray | None) -> ConstraintSet:
+    """The named rows: the grasp's (when ``grasp``, the (3, 7) forms of N, M_A, M_B, is given), the arm's, the torque's."""
     names: list[str] = []
     groups: list[int] = []
     rows: list[np.ndarray] = []
@@ -96,9 +118,10 @@ def throw_constraints(model: ThrowModel, radius: float) -> ConstraintSet:
         rows.append(row / scales[group])
         sides.append(side)
 
-    add("N>0", 0, grasp[0])
-    add("M_A<0", 1, -grasp[1])
-    add("M_B>0", 2, grasp[2])
+    if grasp is not None:
+        add("N>0", 0, grasp[0])
+        add("M_A<0", 1, -grasp[1])
+        add("M_B>0", 2, grasp[2])
     unit = np.zeros(7)
     th = unit.copy()
     th[TH] = 1.0

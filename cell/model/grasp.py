@@ -48,6 +48,17 @@ def grasp_forms(part: RestingGeometry, radius: float, d: float, gravity: float) 
     )
 
 
+def slip_form(part: RestingGeometry, radius: float, d: float, gravity: float, friction: float) -> np.ndarray:
+    """(7,) linear form of μN + F [N]: ≥ 0 while the plate's friction holds the part from sliding outward.
+
+    F = m (−r θ̇² − d θ̈ + g sin θ) is the force along the arm (outward positive) that keeps the part
+    moving with it; an outward F the inner stopper supplies (the part rests 0.1 mm from it), an inward
+    one only the plate's friction can (the outer stopper stands 2 mm away).
+    """
+    m, r, g, mu = part.mass, radius, gravity, friction
+    return form(theta_ddot=m * (mu * r - d), theta_dot_sq=-m * (mu * d + r), cos=mu * m * g, sin=m * g)
+
+
 def grasp(part: RestingGeometry, radius: float, d: float, gravity: float, theta, theta_dot, theta_ddot):
     """N, M_A, M_B at the given instants, each (n,) float (N, N m, N m)."""
     values = features(theta, theta_dot, theta_ddot) @ grasp_forms(part, radius, d, gravity).T

@@ -1,10 +1,21 @@
-"""What a run writes to its log, on one simulated clock: the cell, every throw, learning, verdicts, events.
+"""What a run writes to its log, on one simulated clock: the cell, every cycle, learning, verdicts, events.
 
-Every throw (learning trial or production) is one segment of the run's
-clock: the plant's clock of that throw (0 when the part is put on the arm)
-shifted to where the previous segment ended, plus a short pause. Within a
+The run's clock is the cell's: the teach phase's trial cycles one after
+another, then production, each part's cycle starting when it has reached
+the belt's end and the arm is free (:mod:`cell.run.orchestrate` decides when).
+A cycle is two plant episodes laid end to end on the clock — the loading
+(the carrier takes the part from the belt onto the arm waiting at the load
+pose) and the throw's (carry, rest at θ_0, throw, brake, return) — and
+while the arm waits for a part it holds the load pose (``wait``). So
+``/arm/state`` and ``/tf`` show the arm moving continuously through every
+phase (``phase``: wait, load, carry, dwell, motion, brake, return, hold; a
+learning trial of ``cell throw`` is still settle, motion, brake). Within a
 segment each channel is written in time order, so no channel's time ever
 goes backwards.
+
+Parts waiting in line at the belt's end (:class:`BeltView`) are in the
+scene from their arrival: ``/scene/parts`` gains them when they arrive,
+``/tf`` places them at their place in line at every instant.
 
 **The scene at any time.** A viewer that seeks (Foxglove, Lichtblick) clears
 its 3-D scene and shows the latest message of each topic at or before the
@@ -24,10 +35,10 @@ the latest ``/tf`` message alone places everything. Topics:
 =====================  ========================  ==========================================
 /scene/cell            foxglove.SceneUpdate      pallets, conveyor, obstacles, fixtures (t = 0)
 /scene/arm             foxglove.SceneUpdate      the arm of the current throw (frame ``arm``)
-/scene/parts           foxglove.SceneUpdate      every part in the cell (meshes, frame ``part/<n>``)
+/scene/parts           foxglove.SceneUpdate      every part in the cell and on the belt (``part/<n>``; a trial's ``teach/<n>``)
 /scene/flights         foxglove.SceneUpdate      this throw's planned / fitted / true flights, production flights
-/tf                    foxglove.FrameTransforms  world → arm, part/<n>, fixture/<name>, camera: all in every message
-/events                foxglove.Log              starts, collisions, verdicts, warnings
+/tf                    foxglove.FrameTransforms  world → arm, part/<n>, teach/<n>, fixture/<name>, camera: all in every message
+/events                foxglove.Log              phases, arrivals, loading, release, landing, verdicts, warnings
 /camera/image          foxglove.CompressedImage  the camera's view (JPEG), ``image_rate_hz``
 /arm/state             cell.ArmState             θ, θ̇, τ, θ_ref, θ̇_ref, τ limit, every plant step
 /arm/grasp             cell.Grasp                N, M_A, M_B and grasp margins: nominal model vs plant contacts
@@ -37,6 +48,7 @@ the latest ``/tf`` message alone places everything. Topics:
 /learning              cell.LearningTrial        per trial: virtual goal, measured, true, errors
 /job/goals             cell.CompiledGoal         compiled goals, ẏ windows and why
 /contacts              cell.Contact              contacts of the thrown part after release
+/cycle                 cell.Cycle                each part's cycle: its phases on the run clock
 /outcome               cell.PartOutcome          the verdict per part;  /summary  cell.RunSummary
 =====================  ========================  ==========================================
 """
@@ -44,6 +56,8 @@ the latest ``/tf`` message alone places everything. Topics:
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -58,7 +72,8 @@ from cell.sim.part import marker_positions
 from . import scene3d
 from .render import Renderer, arm_polygon
 
-GAP_S = 0.2  # s of run clock between two throws
+GAP_S = 0.2  # s of run clock between two throws of `cell throw`-style segments (a run's cycles follow on directly)
+WAIT_HZ = 50.0  # /arm/state and /tf while the arm waits at the load pose
 TF_EVERY = 8  # plant steps between frame transforms (250 Hz at 0.5 ms)
 GRASP_EVERY = 4  # plant steps between grasp samples (500 Hz)
 SCENE_CELL, SCENE_ARM, SCENE_PARTS, SCENE_FLIGHTS = "/scene/cell", "/scene/arm", "/scene/parts", "/scene/flights"
@@ -92,6 +107,37 @@ def goal_payload(g: dict) -> dict:
     return out
 
 
+ARM_PHASES = {"settle": "settle", "carry": "carry", "dwell": "dwell", "throw": "motion", "brake": "brake", "return": "return"}
+
+
+@dataclass(eq=False)
+class BeltView:
+    """What the log shows of the belt's end: the queue (:class:`cell.run.conveyor.Queue`, times [s] on the run
+    clock), where a waiting part lies (``pose(order, place in line)``) and its scene entity (``entity(order)``)."""
+
+    queue: object
+    pose: Callable
+    entity: Callable
+    name: Callable
+    announced: set = None
+
+    def __post_init__(self) -> None:
+        self.announced = set()
+
+    def frames(self, t_s: float) -> dict:
+        """child frame → (parent, p, q) of every part waiting at ``t_s``."""
+        out = {}
+        for place, order in enumerate(self.queue.waiting(t_s)):
+            where = self.pose(order, place)
+            out[f"part/{order}"] = ("world", where.p, where.quat)
+        return out
+
+    def arriving(self, t_s: float) -> list[tuple[float, int]]:
+        """(arrival [s], order) of the parts arrived by ``t_s`` and not announced yet, in time order."""
+        due = [(a, o) for o, a in self.queue.arrivals.items() if a <= t_s + 1e-12 and o not in self.announced]
+        return sorted(due)
+
+
 class RunLogger:
     """Writes a run to a :class:`cell.log.McapLog`; keeps the run's clock and the time spent logging and rendering."""
 
@@ -107,6 +153,9 @@ class RunLogger:
         self._produced: set[int] = set()  # orders thrown for real (they stay where they land)
         self._kept_flights: dict[int, object] = {}  # order → the true flight of its production throw
         self._flights: dict[str, object] = {}  # this throw's flights by kind
+        self.belt: BeltView | None = None  # the parts waiting at the belt's end (production)
+        self._teach: dict[int, object] = {}  # order → the entity of the part of a learning trial under way
+        self.theta = None  # the arm's angle at the end of the last segment (held while it waits)
 
     # ------------------------------------------------------------------ basics
     def event(self, level: str, name: str, text: str) -> None:
@@ -124,6 +173,8 @@ class RunLogger:
 
         A frame that did not move keeps the transform (and the time) it was last set with.
         """
+        if self.belt is not None:
+            moved = {**self.belt.frames(t_ns * 1e-9), **moved}
         update = fx.frame_transforms(t_ns, [(parent, child, p, q) for child, (parent, p, q) in moved.items()])
         self._frames_now.update((tr.child_frame_id, tr) for tr in update.transforms)
         self.log.write_proto("/tf", fx.frame_transforms_of(self._frames_now.values()), t_ns)
@@ -131,6 +182,47 @@ class RunLogger:
     def _scene(self, topic: str, entities, t_ns: int) -> None:
         """The whole state of one scene topic: delete what it showed, then every entity it shows now."""
         self.log.write_proto(topic, fx.scene_update(entities, clear=True, t_ns=t_ns), t_ns)
+
+    def _parts_state(self, t_ns: int) -> None:
+        """/scene/parts: every part in the cell, on the belt or on the arm (a learning trial's part too)."""
+        self._scene(SCENE_PARTS, list(self._parts.values()) + list(self._teach.values()), t_ns)
+
+    def _announce(self, t_ns: int, events: list) -> None:
+        """The parts that reached the belt's end by ``t_ns`` enter the scene, each at its arrival; ``events``
+        collects their /events lines (written with the segment's, in time order)."""
+        if self.belt is None:
+            return
+        for a, order in self.belt.arriving(t_ns * 1e-9):
+            self.belt.announced.add(order)
+            a_ns = int(round(a * 1e9))
+            self._parts[order] = self.belt.entity(order)
+            self._parts_state(a_ns)
+            events.append((a_ns, "info", "arrival", f"#{order} {self.belt.name(order)}: at the belt's end "
+                                                    f"({self.belt.queue.length(a)} waiting)"))
+
+    def _events(self, events) -> None:
+        for t_ns, level, name, text in sorted(events, key=lambda e: e[0]):
+            self.log.write_proto("/events", fx.log_event(t_ns, level, name, text), t_ns)
+
+    def wait(self, until_ns: int) -> None:
+        """The arm holds the load pose from the clock to ``until_ns`` (waiting for a part); parts arrive meanwhile."""
+        w = time.perf_counter()
+        start = self.clock
+        events: list = []
+        step = int(round(1e9 / WAIT_HZ))
+        theta = float(self.theta) if self.theta is not None else 0.0
+        q = frames.quaternion_from_matrix(frames.rotation_world(theta))
+        peak = float(self.spec.arm.torque_curve(0.0))
+        for t_ns in range(start, until_ns, step):
+            self._announce(t_ns, events)
+            self.log.write_json("/arm/state", "cell.ArmState", {"throw": "wait", "phase": "wait", "theta": theta,
+                                                                "theta_dot": 0.0, "tau": 0.0, "tau_limit": peak,
+                                                                "tau_friction": 0.0}, t_ns)
+            self._tf(t_ns, arm=("world", (0.0, 0.0, 0.0), q))
+        self._announce(until_ns, events)
+        self._events(events)
+        self.clock = max(self.clock, until_ns)
+        self.wall_log += time.perf_counter() - w
 
     # ------------------------------------------------------------------ the cell
     def cell(self, statics, fixtures) -> None:
@@ -173,18 +265,30 @@ class RunLogger:
 
     # ------------------------------------------------------------------ a throw
     def throw(self, *, order, label, part, body, model, plan, command, record, frames_seen=None, fit=None,
-              true_z=None, virtual_goal=None, placed=(), contacts=()) -> None:
-        """One throw's segment: plan, arm, grasp, frames, camera, images, contacts; then the clock moves on."""
+              true_z=None, virtual_goal=None, placed=(), contacts=(), load=None, frame=None, events=()) -> None:
+        """One throw's segment from the clock on: its loading (``load``, a :class:`~cell.sim.loading.LoadRecord`,
+        when the cell has a conveyor), then plan, arm, grasp, frames, camera, images, contacts; the clock moves on
+        to the segment's end. ``frame``: the part's frame (``part/<order>``, or a trial's ``teach/<order>``);
+        ``events``: (s from the segment's start — its loading's —, level, name, text) to log at those instants."""
         w = time.perf_counter()
-        t0 = self.clock
+        t_start = self.clock
+        frame = frame or f"part/{order}"
+        who = {"part": part.name, "order": order, "throw": label}
+        if frame.startswith("teach/"):  # a learning trial's part: in the scene while its cycle lasts
+            v, f = scene3d.part_mesh(part)
+            self._teach[order] = fx.entity(0, frame, frame, meshes=[fx.triangles(v, f, scene3d.TEACH)], frame_locked=True,
+                                           metadata={"part": part.name, "order": order, "throw": label})
+        t0 = load_end_ns(t_start, load)
         dt = record.time_step
         ns = lambda t: t0 + int(round(float(t) * 1e9))  # noqa: E731 (plant clock → run clock)
-        who = {"part": part.name, "order": order, "throw": label}
-        self._scene_for_throw(order, part, record, plan, model, t0)
-        self.log.write_json("/plan", "cell.Plan", {**who, "virtual_goal": _z(virtual_goal), "plan": plan_payload(plan, model)}, t0)
+        self._scene_for_throw(order, part, record, plan, model, t0, frame, t_start)
+        self.log.write_json("/plan", "cell.Plan", {**who, "virtual_goal": _z(virtual_goal), "plan": plan_payload(plan, model)},
+                            t_start)
+        if load is not None:
+            self._load(who, frame, load, t_start)
         self._arm(who, record, command, ns)
         self._grasp(who, record, command, model, ns)
-        self._frames(order, record, ns)
+        self._frames(frame, record, ns)
         if frames_seen is not None:
             rejected = fit.rejected if fit is not None and fit.rejected is not None else ()
             for i, (t_after, pts) in enumerate(zip(frames_seen.t, frames_seen.points)):
@@ -199,10 +303,46 @@ class RunLogger:
         self._true_flight(order, label, record, ns(record.t[-1]))
         for c in contacts:
             self.log.write_json("/contacts", "cell.Contact", {**who, **c}, ns(record.release_time + c["start_after_release"]))
+        end = ns(record.t[-1] + dt)
+        timed = [(t_start + int(round(t * 1e9)), level, name, text) for t, level, name, text in events]
+        self._announce(end, timed)
+        self._events(timed)
+        if order in self._teach:  # the trial's part is taken away at the end of its cycle
+            del self._teach[order]
+            self._parts_state(end)
         self.wall_log += time.perf_counter() - w
         if self.images and self.renderer is not None:
             self._images(order, label, part, body, record, placed, ns)
-        self.clock = ns(record.t[-1] + dt + GAP_S)
+        self.theta = float(record.theta[-1])
+        self.clock = segment_end_ns(t_start, record, load)
+
+    def loading(self, *, order, label, part, load, frame=None, events=()) -> None:
+        """A loading alone (a part that was misloaded and taken away): from the clock on; the clock moves on."""
+        w = time.perf_counter()
+        t0 = self.clock
+        frame = frame or f"part/{order}"
+        self._load({"part": part.name, "order": order, "throw": label}, frame, load, t0)
+        end = load_end_ns(t0, load)
+        timed = [(t0 + int(round(t * 1e9)), level, name, text) for t, level, name, text in events]
+        self._announce(end, timed)
+        self._events(timed)
+        self.theta = float(load.theta[-1])
+        self.clock = end
+        self.wall_log += time.perf_counter() - w
+
+    def _load(self, who, frame, load, t0) -> None:
+        """The loading: the arm holding the load pose, the part from the belt's end onto the plate."""
+        ns = lambda t: t0 + int(round(float(t) * 1e9))  # noqa: E731
+        limit = self.spec.arm.torque_curve(np.abs(load.theta_dot))
+        theta, theta_dot, tau, lim = (a.tolist() for a in (load.theta, load.theta_dot, load.tau, np.asarray(limit, float)))
+        for k in range(load.t.size):
+            self.log.write_json("/arm/state", "cell.ArmState", {**who, "phase": "load", "theta": theta[k],
+                                                                "theta_dot": theta_dot[k], "tau": tau[k],
+                                                                "tau_limit": lim[k], "tau_friction": 0.0}, ns(load.t[k]))
+        for k in range(0, load.t.size, TF_EVERY):
+            arm_q = frames.quaternion_from_matrix(frames.rotation_world(float(load.theta[k])))
+            part_q = frames.quaternion_from_matrix(load.R_WP[k])
+            self._tf(ns(load.t[k]), arm=("world", (0.0, 0.0, 0.0), arm_q), **{frame: ("world", load.position_W[k], part_q)})
 
     def failed_plan(self, *, order, label, part, model, plan, virtual_goal) -> None:
         """A trial whose plan failed (nothing thrown): its plan, with the reason, at the current clock."""
@@ -212,21 +352,23 @@ class RunLogger:
         self.log.write_json("/plan", "cell.Plan", payload, self.clock)
         self.wall_log += time.perf_counter() - w
 
-    def _scene_for_throw(self, order, part, record, plan, model, t0) -> None:
+    def _scene_for_throw(self, order, part, record, plan, model, t0, frame, t_start) -> None:
         boxes = scene3d.arm_boxes(self.spec, record.placement)
-        arm = fx.entity(t0, "arm", "arm", cubes=[fx.cube(c, fx.IDENTITY, s, rgba) for c, s, rgba in boxes], frame_locked=True)
-        self._scene(SCENE_ARM, [arm], t0)
-        if order not in self._parts:
+        arm = fx.entity(t_start, "arm", "arm", cubes=[fx.cube(c, fx.IDENTITY, s, rgba) for c, s, rgba in boxes], frame_locked=True)
+        self._scene(SCENE_ARM, [arm], t_start)  # the plate is set to the throw's radius while the arm waits
+        if frame.startswith("teach/"):
+            self._parts_state(t_start)
+        elif order not in self._parts:
             v, f = scene3d.part_mesh(part)
-            self._parts[order] = fx.entity(0, f"part/{order}", f"part/{order}", meshes=[fx.triangles(v, f, scene3d.PART)],
+            self._parts[order] = fx.entity(0, frame, frame, meshes=[fx.triangles(v, f, scene3d.PART)],
                                            frame_locked=True, metadata={"part": part.name, "order": order})
-            self._scene(SCENE_PARTS, list(self._parts.values()), t0)
+            self._parts_state(t_start)
         rel = plan.release
         t = np.linspace(0.0, rel.flight_time, 60)
         states = flight_states([rel.theta, rel.theta_dot, rel.radius, rel.flight_time], model.d, model.gravity, t)
         self._flights = {"planned": fx.entity(t0, "world", f"flight/{order}/planned",
                                               lines=[fx.line_strip(frames.plane_to_world(states[:, :2]), PLANNED)])}
-        self._scene_flights(order, t0)
+        self._scene_flights(order, t_start)
 
     def _scene_flights(self, order, t_ns) -> None:
         """This throw's flights and the production flights of the parts before it."""
@@ -235,20 +377,21 @@ class RunLogger:
 
     def _arm(self, who, record, command, ns) -> None:
         t = record.t
-        n = t.size
-        i_rel = record.release_index
         tau_limit = self.spec.arm.torque_curve(np.abs(record.theta_dot))
-        th_ref, w_ref, _ = command.reference(t - record.motion_start)
-        moving = (t >= record.motion_start - 1e-12) & (np.arange(n) < i_rel)
-        settle = t < record.motion_start - 1e-12
-        th_ref = th_ref.tolist()  # before the motion: θ(0), at rest
-        w_ref = np.where(settle, 0.0, w_ref).tolist()
+        phase = _phases(record)
+        th_ref = record.theta_ref
+        if record.theta_dot_ref is not None:
+            w_ref = record.theta_dot_ref
+        else:  # a record without it: the plan's, at rest before the motion
+            w_ref = np.where(t < record.motion_start - 1e-12, 0.0, command.reference(t - record.motion_start)[1])
+            w_ref = np.where(np.isfinite(th_ref), w_ref, np.nan)
+        has_ref = np.isfinite(th_ref).tolist()  # the reference ends at release (a cycle's return has one again)
+        th_ref, w_ref = th_ref.tolist(), w_ref.tolist()
         theta, theta_dot, tau, tf, lim = (a.tolist() for a in (record.theta, record.theta_dot, record.tau,
                                                                record.tau_friction, np.asarray(tau_limit, float)))
-        for k in range(n):
-            phase = "settle" if settle[k] else ("motion" if moving[k] else "brake")
-            state = {**who, "phase": phase, "theta": theta[k], "theta_dot": theta_dot[k], "tau": tau[k]}
-            if k < i_rel:  # the reference ends at release: left out after it
+        for k in range(t.size):
+            state = {**who, "phase": phase[k], "theta": theta[k], "theta_dot": theta_dot[k], "tau": tau[k]}
+            if has_ref[k]:
                 state["theta_ref"], state["theta_dot_ref"] = th_ref[k], w_ref[k]
             state["tau_limit"], state["tau_friction"] = lim[k], tf[k]
             self.log.write_json("/arm/state", "cell.ArmState", state, ns(t[k]))
@@ -280,8 +423,7 @@ class RunLogger:
                 **{f"margin_{g}_plant": None if plant_q[g] is None else plant_q[g] / scale[g] for g in scale}},
                 ns(record.t[k]))
 
-    def _frames(self, order, record, ns) -> None:
-        child = f"part/{order}"
+    def _frames(self, child, record, ns) -> None:
         for k in range(0, record.t.size, TF_EVERY):
             arm_q = frames.quaternion_from_matrix(frames.rotation_world(float(record.theta[k])))
             part_q = frames.quaternion_from_matrix(record.R_WP[k])
@@ -338,6 +480,32 @@ class RunLogger:
         for t_ns, data in shots:
             self.log.write_proto("/camera/image", fx.image(t_ns, "camera", data, "jpeg"), t_ns)
         self.wall_log += time.perf_counter() - w
+
+
+def load_end_ns(t0_ns: int, load) -> int:
+    """The end [ns] of a loading (None: none) that starts at ``t0_ns``: where the throw's record starts."""
+    return t0_ns if load is None else t0_ns + int(round(load.duration * 1e9))
+
+
+def segment_end_ns(t0_ns: int, record, load=None) -> int:
+    """The end [ns] of a throw's segment from ``t0_ns``: its loading, then its record (a segment without a
+    loading, as a layout without a conveyor runs, is followed by a pause of ``GAP_S``)."""
+    t0 = load_end_ns(t0_ns, load)
+    if load is not None:
+        return t0 + int(round(float(record.t[-1] + record.time_step) * 1e9))
+    return t0 + int(round(float(record.t[-1] + record.time_step + GAP_S) * 1e9))
+
+
+def _phases(record) -> list[str]:
+    """The arm's phase at every step of a record (:data:`ARM_PHASES`; ``hold`` between and after them)."""
+    out = np.full(record.t.size, "hold", dtype=object)
+    for name, start, end in record.phases:
+        out[(record.t >= start - 1e-12) & (record.t < end - 1e-12)] = ARM_PHASES.get(name, name)
+    if not record.phases:  # a record without phases: rest before the motion, motion to the release, brake after
+        out[:] = "brake"
+        out[record.t < record.release_time - 1e-12] = "motion"
+        out[record.t < record.motion_start - 1e-12] = "settle"
+    return out.tolist()
 
 
 def _box_outline(box) -> np.ndarray:

@@ -19,6 +19,8 @@ class PartFailure(str, Enum):
     NOT_AT_REST = "not_at_rest"  # still moving at the end of the landing
     OFF_TARGET = "off_target"  # it came to rest beyond the landing tolerance
     MOVED = "moved"  # placed, then moved out of tolerance by a later throw
+    MISLOADED = "misloaded"  # it settled out of pose on the arm when loaded from the conveyor: not thrown
+    CONVEYOR_OVERFLOW = "conveyor_overflow"  # the queue at the belt's end outgrew its buffer: the run stopped before it
 
 
 @dataclass(frozen=True)
@@ -91,6 +93,7 @@ class RunResult:
     timing: Timing
     seed: int
     interrupted: bool = False
+    throughput: object = None  # cell.run.throughput.Throughput (None: no conveyor, or interrupted before production)
 
     @property
     def success(self) -> bool:
@@ -105,18 +108,22 @@ class RunResult:
         """The `cell run --json` object (the issue's keys), plus capture, seed, the time split and the faults."""
         return {"job": self.job, "log": self.log, "parts": [p.to_dict() for p in self.parts], "success": self.success,
                 "wall_time_s": self.timing.total, "capture": self.capture, "seed": self.seed,
-                "timing_s": self.timing.to_dict(), "faults": self.faults}
+                "timing_s": self.timing.to_dict(), "faults": self.faults,
+                "throughput": None if self.throughput is None else self.throughput.to_dict()}
 
 
 def format_table(result: RunResult) -> str:
     """The summary table for people."""
-    head = f"{'#':>2}  {'part':<8} {'target':<14} {'trials':>6} {'pos [mm]':>9} {'φ [°]':>7}  verdict"
-    lines = [head, "-" * 72]
+    head = f"{'#':>2}  {'part':<8} {'target':<14} {'trials':>6} {'pos [mm]':>9} {'φ [°]':>7} {'wait':>5} {'cycle [s]':>9}  verdict"
+    lines = [head, "-" * 88]
+    cycles = {c.order: c for c in result.throughput.parts} if result.throughput is not None else {}
     for p in result.parts:
         pos = f"{p.position_error * 1e3:9.2f}" if math.isfinite(p.position_error) else f"{'—':>9}"
         ang = f"{math.degrees(p.angle_error):7.2f}" if math.isfinite(p.angle_error) else f"{'—':>7}"
+        c = cycles.get(p.order)
+        times = f"{c.phases['wait']:5.2f} {c.cycle:9.2f}" if c is not None else f"{'—':>5} {'—':>9}"
         verdict = "placed" if p.success else f"FAILED: {p.reason}"
-        lines.append(f"{p.order:>2}  {p.part:<8} {p.target:<14} {p.trials:>6} {pos} {ang}  {verdict}")
+        lines.append(f"{p.order:>2}  {p.part:<8} {p.target:<14} {p.trials:>6} {pos} {ang} {times}  {verdict}")
         for f in p.faults:
             where = "" if f["trial"] is None else f"trial {f['trial']}: "  # else the detail says where
             lines.append(f"{'':>4}! {where}{f['kind']}: {f['detail']}")
@@ -125,4 +132,6 @@ def format_table(result: RunResult) -> str:
     lines.append(f"{result.job}: {ok}/{len(result.parts)} placed (capture: {result.capture}), {t.total:.1f} s "
                  f"(compile {t.compile:.1f}, plan {t.plan:.1f}, simulate {t.simulate:.1f}, log {t.log:.1f}, "
                  f"render {t.render:.1f}); log {result.log}" + ("; INTERRUPTED" if result.interrupted else ""))
+    if result.throughput is not None:
+        lines.append(result.throughput.line())
     return "\n".join(lines)

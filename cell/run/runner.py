@@ -131,7 +131,7 @@ class _Stages:
         compiled = self.compile()
         outcomes, interrupted = self.throw_all(compiled)
         result = RunResult(self.job.name, log_path, self.job.layout.data.capture, tuple(outcomes), self.timing(),
-                           self.options.seed, interrupted)
+                           self.options.seed, interrupted, self.jr.throughput if self.jr is not None else None)
         self.verdicts(result, len(compiled.goals))
         return result
 

@@ -16,7 +16,7 @@ from types import MappingProxyType
 import numpy as np
 
 from cell.json_numbers import finite_or_none as _num
-from cell.learn.issues import CAMERA_OUTLIERS, FLIGHT_DISTURBED, FRAMES_DROPPED, GRASP_LOST, Issue
+from cell.learn.issues import CAMERA_OUTLIERS, FLIGHT_DISTURBED, FRAMES_DROPPED, GRASP_LOST, MISLOADED, Issue
 from cell.learn.virtual_goal import Observation
 from cell.model import ThrowModel
 from cell.plan import PlanResult
@@ -52,12 +52,24 @@ def command_from_plan(plan: PlanResult, model: ThrowModel, record_after_release:
 
 @dataclass(frozen=True, eq=False)
 class Thrown:
-    """One throw of a plan: the command sent, the plant's ground truth, and what the camera made of it."""
+    """One throw of a plan: the command sent, the plant's ground truth, and what the camera made of it.
+
+    ``loads``: the loadings from the conveyor before it (the last put the part on the arm; those before were
+    misloaded and taken away); empty when the part was put on the arm directly.
+    """
 
     command: ThrowCommand
     record: TrialRecord
     frames: Frames
     fit: BallisticFit
+    loads: tuple = ()
+
+
+@dataclass(frozen=True, eq=False)
+class Misloaded:
+    """A trial that was never thrown: every part loaded for it settled out of pose."""
+
+    loads: tuple
 
 
 class SimThrower:
@@ -68,22 +80,36 @@ class SimThrower:
     plant : the simulated cell.
     model : the nominal model (for the feed-forward torque only).
     seed : seeds the camera's noise and frame drops; trial j uses the stream (seed, j).
+    cycles : a :class:`cell.run.cycle.CycleRunner`: every trial is a cycle of the production cell (loaded from
+        the belt, carried to its start, thrown, the arm back at the load pose); None: the part is put on the arm
+        at the throw's start angle.
     """
 
-    def __init__(self, plant: Plant, model: ThrowModel, seed: int = 0):
+    def __init__(self, plant: Plant, model: ThrowModel, seed: int = 0, cycles=None):
         self.plant = plant
         self.model = model
         self.seed = int(seed)
-        self.thrown: list[Thrown] = []  # every throw, in order (a run logs them as they were measured)
+        self.cycles = cycles
+        self.thrown: list[Thrown | Misloaded] = []  # every throw (or trial never thrown), in order, as measured
 
     def __call__(self, plan: PlanResult, trial: int) -> Observation:
         t_f = plan.release.flight_time
         window_end = self.plant.spec.camera.window_end or 0.0
         command = command_from_plan(plan, self.model, max(t_f, window_end) + RECORD_MARGIN_S)
-        record = self.plant.throw(command)
+        loads: tuple = ()
+        if self.cycles is None:
+            record = self.plant.throw(command)
+        else:
+            loads = self._load(command.radius, trial)
+            if loads[-1].misloaded:
+                self.thrown.append(Misloaded(loads))
+                why = f"misloaded {len(loads)}×: {loads[-1].detail}"
+                return Observation(ok=False, measured=np.full(4, np.nan), measured_std=np.full(4, np.nan), true=None,
+                                   grasp="held", reason=why, issues=(Issue(MISLOADED, why),))
+            record = self.cycles.run(plan, command, loads[-1])
         rng = np.random.default_rng([self.seed, trial])
         frames, fit = self.plant.measure(record, t_f, rng)
-        self.thrown.append(Thrown(command, record, frames, fit))
+        self.thrown.append(Thrown(command, record, frames, fit, loads))
         true = record.goal_state(t_f)
         measured = fit.z.copy()
         if fit.ok:  # the camera's φ is known modulo 2π: report it next to the plan's goal
@@ -105,6 +131,8 @@ class SimThrower:
             "camera": camera_summary(frames, fit),
         }
         issues = trial_issues(record, frames, fit)
+        if len(loads) > 1:
+            issues += (Issue(MISLOADED, f"{len(loads) - 1} part(s) misloaded before this one: {loads[0].detail}"),)
         details["issues"] = [i.to_dict() for i in issues]
         return Observation(
             ok=fit.ok,
@@ -116,6 +144,18 @@ class SimThrower:
             details=MappingProxyType(details),
             issues=issues,
         )
+
+
+    def _load(self, radius: float, trial: int) -> tuple:
+        """Parts from the belt onto the arm until one settles in pose (or ``MISLOAD_RETRIES`` were misloaded)."""
+        from .cycle import MISLOAD_RETRIES
+
+        loads = []
+        for attempt in range(MISLOAD_RETRIES):
+            loads.append(self.cycles.load(radius, (trial, attempt)))
+            if not loads[-1].misloaded:
+                break
+        return tuple(loads)
 
 
 def camera_summary(frames, fit) -> dict:

@@ -117,8 +117,8 @@ class CellWorld(World):
         self.body_names: dict[int, str] = {}
         self.placed_ids: dict[str, int] = {}
 
-    def build(self, radius: float, theta0: float) -> PartOnArm:
-        placement = super().build(radius, theta0)
+    def build(self, radius: float, theta0: float, part_offset=None) -> PartOnArm:
+        placement = super().build(radius, theta0, part_offset)
         self.body_names = {self.part_id: self.part.name}
         self.placed_ids = {}
         for body in self.contents.statics:

@@ -71,10 +71,12 @@ class ProductionRecord:
         return min(spans, key=lambda c: c.start, default=None)
 
 
-def run_production(world: CellWorld, command: ThrowCommand, targets, capture: str) -> ProductionRecord:
+def run_production(world: CellWorld, command: ThrowCommand, targets, capture: str, cycle=None) -> ProductionRecord:
     """Throw ``command`` in the cell; ``targets``: names of the bodies the part is meant to land on.
 
-    ``command.record_after_release`` sets how long the landing is simulated.
+    ``command.record_after_release`` sets how long the landing is simulated (at most: a ``cycle`` with a
+    :class:`~cell.sim.throw.RestStop` ends once the part rests); ``cycle`` (a :class:`~cell.sim.throw.Cycle`):
+    the throw as a cycle of the production cell.
     """
     if capture not in CAPTURE_MODELS:
         raise ValueError(f"capture must be one of {CAPTURE_MODELS} (got {capture!r})")
@@ -102,7 +104,7 @@ def run_production(world: CellWorld, command: ThrowCommand, targets, capture: st
                 pybullet.resetBaseVelocity(part, [0, 0, 0], [0, 0, 0], physicsClientId=cid)
                 pybullet.changeDynamics(part, -1, mass=0.0, physicsClientId=cid)
 
-    record = run_trial(world, command, on_step=on_step)
+    record = run_trial(world, command, on_step=on_step, cycle=cycle)
     release = record.release_time
     contacts = tuple(sorted(
         (ContactSpan(n, a, b, float(f)) for n, intervals in spans.items() for a, b, f in intervals

@@ -78,7 +78,8 @@ class TrialRecord:
     motion_start, release_time : s — when the reference motion starts and when the arm
         is commanded to brake (the release instant t_t of the plan).
     theta, theta_dot : (n,) rad, rad/s — the joint.
-    theta_ref : (n,) rad — the reference (NaN after release).
+    theta_ref : (n,) rad — the reference (NaN after release, but for a cycle's return).
+    theta_dot_ref : (n,) rad/s — its speed, likewise.
     tau : (n,) N m — motor torque applied (after clipping to the torque–speed curve).
     tau_friction : (n,) N m — the joint's friction torque (opposes motion).
     position_W : (n, 3) m, R_WP : (n, 3, 3) — the part in the world.
@@ -91,6 +92,9 @@ class TrialRecord:
     wall_time_s : s — how long the simulation took.
     moment_plate : (n,) N m — moment of the thin plate's normal forces about the part's CoM, along
         the arm (the centre of pressure is moment / force_plate).
+    phases : the cycle's phases as (name, start, end) on the plant clock: ``settle`` (a trial's rest before the
+        motion) or ``carry`` and ``dwell`` (a cycle's), then ``throw``, ``brake`` and a cycle's ``return``.
+    reference : the return's planned motion (a :class:`~cell.sim.throw.JointMotion`), or None.
     """
 
     t: np.ndarray
@@ -115,6 +119,9 @@ class TrialRecord:
     tilt: float
     wall_time_s: float
     moment_plate: np.ndarray | None = field(default=None, repr=False)  # (n,) N m: Σ F_i u_i of the plate's forces about the CoM
+    theta_dot_ref: np.ndarray | None = field(default=None, repr=False)  # (n,) rad/s, NaN where there is no reference
+    phases: tuple[tuple[str, float, float], ...] = ()  # (name, start, end) on the plant clock: settle | carry, dwell; throw, brake[, return]
+    reference: object = field(default=None, repr=False)  # the return's JointMotion, for the log (None: no return)
 
     @property
     def time_step(self) -> float:

@@ -72,6 +72,16 @@ def plant_spec(layout: LayoutSpec) -> sim.PlantSpec:
             outlier_probability=cam.outlier_probability,
             outlier=cam.outlier_mm * MM,
         ),
+        loading=sim.LoadingSpec(
+            speed=pl.loading.carrier_speed_mm_s * MM,
+            lift=pl.loading.lift_mm * MM,
+            drop=pl.loading.drop_mm * MM,
+            settle=pl.loading.settle_ms * MS,
+            placement_error=pl.loading.placement_error_mm * MM,
+            placement_noise=pl.loading.placement_noise_mm * MM,
+            tolerance=pl.loading.tolerance_mm * MM,
+            angle_tolerance=float(np.deg2rad(pl.loading.tolerance_deg)),
+        ),
     )
 
 

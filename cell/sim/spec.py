@@ -138,6 +138,27 @@ class CameraSpec:
 
 
 @dataclass(frozen=True)
+class LoadingSpec:
+    """The carrier that takes a part from the belt's end onto the waiting arm (:mod:`cell.sim.loading`).
+
+    It lifts the part ``lift`` above the stoppers' tops, carries it at ``speed`` over
+    the outer stopper, lowers it to ``drop`` above the thin plate at its place by the
+    inner stopper (off by ``placement_error`` plus a seeded draw of σ ``placement_noise``
+    along the arm) and lets go; the part settles for ``settle``. Farther than
+    ``tolerance`` [m] or ``angle_tolerance`` [rad] from its place, it is misloaded.
+    """
+
+    speed: float = 0.5  # m/s
+    lift: float = 0.003  # m
+    drop: float = 0.0  # m
+    settle: float = 0.1  # s
+    placement_error: float = 0.0  # m
+    placement_noise: float = 0.0  # m
+    tolerance: float = 5e-4  # m
+    angle_tolerance: float = float(np.radians(0.5))  # rad
+
+
+@dataclass(frozen=True)
 class SimSettings:
     """Integrator settings (see :mod:`cell.sim.world` for why these values)."""
 
@@ -160,6 +181,7 @@ class PlantSpec:
     stoppers: Stoppers
     release: ReleaseSpec
     camera: CameraSpec
+    loading: LoadingSpec = LoadingSpec()
 
     def mismatch(self) -> dict:
         """The mismatch in force, JSON-ready (SI units, keys say so)."""

@@ -151,8 +151,13 @@ class World:
         self.close()
 
     # ------------------------------------------------------------------ building
-    def build(self, radius: float, theta0: float) -> PartOnArm:
-        """Reset the simulation; the arm at θ = ``theta0`` [rad] at rest, the part on it at ``radius`` [m]."""
+    def build(self, radius: float, theta0: float, part_offset=None) -> PartOnArm:
+        """Reset the simulation; the arm at θ = ``theta0`` [rad] at rest, the part on it at ``radius`` [m].
+
+        ``part_offset`` (Δu [m], Δv [m], Δangle [rad]): the part lies that far from its place on the plate
+        (where a loading left it, :mod:`cell.sim.loading`); None: at its place, ``inner_clearance`` from the
+        inner stopper.
+        """
         p, spec = self.client, self.spec
         p.resetSimulation()
         p.setGravity(0.0, 0.0, -spec.gravity)
@@ -170,7 +175,7 @@ class World:
         self.arm_id = self._build_arm(placement)
         p.resetJointState(self.arm_id, ARM, theta0, 0.0)
         p.setJointMotorControl2(self.arm_id, ARM, pybullet.VELOCITY_CONTROL, force=0.0)
-        self.part_id = self._build_part(placement, theta0)
+        self.part_id = self._build_part(placement, theta0, part_offset)
         self.placement = placement
         return placement
 
@@ -226,7 +231,7 @@ class World:
             p.changeDynamics(body, link, **kwargs)
         return body
 
-    def _build_part(self, at: PartOnArm, theta0: float) -> int:
+    def _build_part(self, at: PartOnArm, theta0: float, offset=None) -> int:
         p, part = self.client, self.part
         if self.kind == "boxes":
             halves = [list(b.half_extents) for b in self.pieces]
@@ -239,7 +244,7 @@ class World:
                 )
         else:
             shape = p.createCollisionShape(pybullet.GEOM_MESH, vertices=(self.pieces[0] - part.com).tolist())
-        p_W, q_W = self.part_pose_world(theta0, at)
+        p_W, q_W = self.part_pose_world(theta0, at, offset)
         body = p.createMultiBody(
             baseMass=self.mass,
             baseCollisionShapeIndex=shape,
@@ -264,10 +269,17 @@ class World:
         p.changeDynamics(body, -1, **kwargs)
         return body
 
-    def part_pose_world(self, theta: float, at: PartOnArm) -> tuple[np.ndarray, np.ndarray]:
-        """World position (3,) and quaternion (4,) of the part's base frame (its CoM, P axes) resting at ``at``."""
-        c_plane = frames.arm_to_plane(theta, np.array([at.radius, at.height]))
-        return frames.plane_to_world(c_plane), frames.quaternion_from_matrix(frames.part_rotation(theta, self.part.R_AP))
+    def part_pose_world(self, theta: float, at: PartOnArm, offset=None) -> tuple[np.ndarray, np.ndarray]:
+        """World position (3,) and quaternion (4,) of the part's base frame (its CoM, P axes) resting at ``at``
+        (moved by ``offset`` = (Δu, Δv, Δangle) in the arm frame, when given)."""
+        du, dv, dphi = (0.0, 0.0, 0.0) if offset is None else (float(v) for v in offset)
+        c_plane = frames.arm_to_plane(theta, np.array([at.radius + du, at.height + dv]))
+        R = frames.part_rotation(theta + dphi, self.part.R_AP)
+        return frames.plane_to_world(c_plane), frames.quaternion_from_matrix(R)
+
+    def base_rotation(self, R_WP) -> np.ndarray:
+        """The rotation (3, 3) of the part's base frame (its inertial frame) for the part at R_WP."""
+        return np.asarray(R_WP, float) @ self.R_PI
 
     def part_rotation_from_base(self, q_base) -> np.ndarray:
         """R_WP (..., 3, 3) from the quaternion(s) (..., 4) PyBullet reports for the part (its inertial frame's)."""

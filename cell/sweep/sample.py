@@ -13,6 +13,7 @@ import time
 from collections import Counter
 from enum import Enum
 
+from cell.run.emit import load_end_ns, segment_end_ns
 from cell.run.result import PartFailure
 
 from .ranges import perturbed
@@ -28,6 +29,10 @@ class NullLogger:
 
     spec = None
     wall_log = wall_render = 0.0
+    belt = None
+
+    def __init__(self) -> None:
+        self.clock = 0  # ns: the run's clock, kept as RunLogger keeps it (the production cell's arrivals need it)
 
     def event(self, level, name, text) -> None: ...
 
@@ -39,7 +44,14 @@ class NullLogger:
 
     def goal_done(self, outcome) -> None: ...
 
-    def throw(self, **kwargs) -> None: ...
+    def throw(self, **kwargs) -> None:
+        self.clock = segment_end_ns(self.clock, kwargs["record"], kwargs.get("load"))
+
+    def loading(self, **kwargs) -> None:
+        self.clock = load_end_ns(self.clock, kwargs["load"])
+
+    def wait(self, until_ns) -> None:
+        self.clock = max(self.clock, until_ns)
 
     def failed_plan(self, **kwargs) -> None: ...
 

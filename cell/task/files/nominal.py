@@ -48,6 +48,7 @@ def arm_model(layout: LayoutSpec) -> ArmModel:
             radius_max=a.thrower_plate.radius_max_mm * MM,
             plate_thickness=a.thrower_plate.thickness_mm * MM,
             stopper_height=a.stoppers.height_mm * MM,
+            plate_friction=float(a.thrower_plate.friction),
         )
     except ValueError as e:  # the schema should have caught it; never let it escape raw
         raise CellInputError(message(str(layout.path), layout.marks.at(("arm",)), ("arm",), str(e))) from None

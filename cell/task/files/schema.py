@@ -172,6 +172,10 @@ class ThrowerPlate(FileModel):
     thickness_mm: Number = Field(ge=0, description="Thickness [mm]: the part rests this far above the arm's top surface.")
     radius_min_mm: Number = Field(gt=0, description="Smallest throwing radius (part CoM from the pivot, along the arm) [mm].")
     radius_max_mm: Number = Field(gt=0, description="Largest throwing radius [mm].")
+    friction: Number = Field(
+        default=1.2, gt=0, description="Friction between a part and the plate's lining as the planner assumes it: the carry "
+        "from the load pose keeps the part from sliding toward the outer stopper with it (the plant's is plant.contact.friction)."
+    )
 
     @model_validator(mode="after")
     def _ordered(self) -> ThrowerPlate:

@@ -141,6 +141,10 @@ class Conveyor(FileModel):
     )
     length_mm: Positive = Field(default=400.0, description="Length of the belt [mm].")
     thickness_mm: Positive = Field(default=40.0, description="Thickness of the belt's body below its top surface [mm].")
+    buffer: Annotated[int, Strict(), Field(ge=0, le=10_000)] = Field(
+        default=4, description="Parts that may wait at the belt's end while the arm is busy; a longer queue stops the run "
+        "(the conveyor outruns the arm) with the rate the cell can sustain.",
+    )
 
 
 class Fixture(FileModel):

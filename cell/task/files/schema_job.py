@@ -20,6 +20,7 @@ from pydantic import Field, Strict, field_validator, model_validator
 from cell.limits import MAX_SEED
 
 from .fields import FieldError, FileModel, Name, Number, Positive, Text, exactly_one, raise_all, unique_names
+from .fields import format_number as _num
 from .schema_cell import Count, Placement
 
 YdotWord = Literal["apex", "clear", "vertical"]
@@ -55,6 +56,16 @@ class FeedItem(FileModel):
     pose: Name | None = Field(default=None, description="The resting pose it arrives in (default: the part's first).")
 
 
+class SequenceItem(FeedItem):
+    """One part of an explicit sequence, optionally with the time it reaches the belt's end."""
+
+    arrive_s: Number | None = Field(
+        default=None, ge=0, le=1e6,
+        description="When it reaches the belt's end, after production starts [s] (default: at the conveyor's rate, "
+        "one every 60 / rate_per_min s from 0). Give it for every part or for none, in arrival order.",
+    )
+
+
 class MixItem(FeedItem):
     """One kind of arrival in a random feed, and how often it comes."""
 
@@ -72,12 +83,24 @@ class RandomFeed(FileModel):
 class Feed(FileModel):
     """The parts the conveyor delivers, in order: an explicit sequence or a seeded random stream."""
 
-    sequence: tuple[FeedItem, ...] | None = Field(default=None, min_length=1, description="The parts in arrival order.")
+    sequence: tuple[SequenceItem, ...] | None = Field(default=None, min_length=1, description="The parts in arrival order.")
     random: RandomFeed | None = Field(default=None, description="A seeded random stream (or give sequence).")
 
     @model_validator(mode="after")
     def _one_kind(self) -> Feed:
-        raise_all([e for e in [exactly_one(self, ("sequence", "random"))] if e])
+        errors = [e for e in [exactly_one(self, ("sequence", "random"))] if e]
+        times = [it.arrive_s for it in self.sequence or ()]
+        given = [t is not None for t in times]
+        if any(given) and not all(given):
+            first = given.index(False)
+            errors.append(FieldError(("sequence", first, "arrive_s"), "required key missing (give arrive_s for every part or for none)"))
+        elif all(given):
+            for i in range(1, len(times)):
+                if times[i] < times[i - 1]:
+                    errors.append(FieldError(("sequence", i, "arrive_s"),
+                                             f"must not be earlier than the part before ({_num(times[i - 1])} s; got {_num(times[i])})"))
+                    break
+        raise_all(errors)
         return self
 
 

@@ -88,6 +88,31 @@ class PlantCamera(FileModel):
     outlier_mm: Number = Field(default=20.0, gt=0, description="How far an outlier lies from the true marker [mm], in a random direction.")
 
 
+class PlantLoading(FileModel):
+    """How a part comes from the belt's end onto the waiting arm: a carrier lifts it over the outer stopper and sets it down."""
+
+    carrier_speed_mm_s: Number = Field(default=500.0, gt=0, description="Speed of the carrier along its path [mm/s].")
+    lift_mm: Number = Field(
+        default=3.0, gt=0, description="How far above the stoppers' tops the part's resting face is carried [mm] (it crosses "
+        "the outer stopper)."
+    )
+    drop_mm: Number = Field(
+        default=0.0, ge=0, description="Height above the thin plate at which the carrier lets the part go [mm] (0: set down; "
+        "dropped 0.5 mm at -45° it slides 0.6 mm down the plate)."
+    )
+    settle_ms: Number = Field(default=100.0, gt=0, description="Time the part settles on the held arm after it is let go [ms].")
+    placement_error_mm: Number = Field(
+        default=0.0, description="Where the carrier sets the part down, along the arm (outward positive), off its place by the "
+        "inner stopper [mm]: a systematic error."
+    )
+    placement_noise_mm: Number = Field(default=0.0, ge=0, description="Standard deviation of a random error along the arm, drawn per part (seeded) [mm].")
+    tolerance_mm: Number = Field(
+        default=0.5, gt=0, description="A part that settles farther than this from its place on the plate is misloaded and "
+        "not thrown [mm]."
+    )
+    tolerance_deg: Number = Field(default=0.5, gt=0, description="... or turned by more than this relative to the arm [deg].")
+
+
 class Plant(FileModel):
     """The simulated plant: integrator settings and how the world differs from the nominal model."""
 
@@ -104,6 +129,7 @@ class Plant(FileModel):
     stoppers: PlantStoppers = Field(default_factory=PlantStoppers, description="The stoppers as built.")
     release: PlantRelease = Field(default_factory=PlantRelease, description="Braking at release.")
     camera: PlantCamera = Field(default_factory=PlantCamera, description="The flight camera.")
+    loading: PlantLoading = Field(default_factory=PlantLoading, description="How a part comes from the conveyor onto the arm.")
 
     @model_validator(mode="after")
     def _camera_on_the_clock(self) -> Plant:

@@ -1,0 +1,119 @@
+"""Teach a goal with what was learned at the goals before it: predict, then throw a trial only if needed.
+
+For each goal in turn (a cell's teach phase), :func:`teach`
+
+1. predicts the correction at the goal from every throw measured so far
+   (:class:`~cell.learn.carryover.CorrectionModel`): the first virtual goal
+   ẑ_0 = z_d + c̄(z_d) and how far its throw may land from z_d (σ);
+2. when enough goals have been taught (``min_goals``) and the prediction
+   lands within ``placement`` at ``k_sigma`` σ in every component, throws no
+   trial at all: the production throw plans ẑ_0;
+3. else learns it as the paper does (:func:`~cell.learn.virtual_goal.learn`,
+   eqs 26–27, the same tolerance and confirmation) — from ẑ_0 when the
+   prediction is informative there (within ``start_ratio`` × ``placement``
+   at ``k_sigma`` σ), else from z_d: a correction carried from a throw unlike
+   this one would move a flight certified clear of the cell by centimetres
+   (seen: the sorting demo's second throw, started from the first's
+   correction, hit pallet_A) — the paper's per-goal learning is the fallback;
+   started from an informative prediction, a first throw on target needs no
+   confirming throw (the prediction is the second opinion the paper's
+   confirmation asks for);
+4. adds every clean measured trial to the model and fits its hyperparameters.
+
+``placement`` is what a throw must hit to be placed (the caller derives it
+from the landing tolerance), not the paper's 0.1° learning target: a
+prediction is good enough when it would land the part, and the paper's
+precision is what a trial, once thrown, still learns to.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from .carryover import CorrectionModel, Prediction
+from .virtual_goal import LearningRun, LearnOptions, TargetTolerance, learn
+
+
+@dataclass(frozen=True)
+class TeachOptions:
+    """``learn``: the fallback's options; ``placement``, ``k_sigma``, ``min_goals``: when no trial is needed."""
+
+    learn: LearnOptions = LearnOptions()
+    placement: TargetTolerance = TargetTolerance(2.5e-3, float(np.radians(1.0)), 0.05)
+    k_sigma: float = 2.0
+    min_goals: int = 3
+    start_ratio: float = 4.0
+    predict: bool = True  # False: every goal learned from z_d, as in the paper
+
+
+@dataclass(frozen=True, eq=False)
+class Teaching:
+    """How a goal was taught: the prediction, the first virtual goal, and the learning run (None: no trial)."""
+
+    goal: np.ndarray
+    prediction: Prediction
+    start: np.ndarray
+    run: LearningRun | None
+    plan: object = None  # the predicted virtual goal's plan when no trial was thrown (production throws it)
+
+    @property
+    def skipped(self) -> bool:
+        """No trial was thrown: the prediction was good enough."""
+        return self.run is None
+
+    @property
+    def trials(self) -> int:
+        return 0 if self.run is None else len(self.run.trials)
+
+
+class Teacher:
+    """The teach phase's memory: the correction model and how many goals it has taught."""
+
+    def __init__(self, options: TeachOptions = TeachOptions(), model: CorrectionModel | None = None):
+        self.options = options
+        self.model = model or CorrectionModel(options.learn.tolerance)
+        self.goals_taught = 0
+
+    def predict(self, goal) -> Prediction:
+        return self.model.predict(np.asarray(goal, float))
+
+    def needs_trials(self, prediction: Prediction) -> bool:
+        o = self.options
+        return not o.predict or self.goals_taught < o.min_goals or not prediction.within(o.placement, o.k_sigma)
+
+    def informative(self, prediction: Prediction) -> bool:
+        """The prediction says enough at this goal to start learning from it."""
+        o = self.options
+        return o.predict and prediction.points > 0 and prediction.ratio(o.placement, o.k_sigma) <= o.start_ratio
+
+    def teach(self, model, goal, thrower, planner) -> Teaching:
+        """Teach ``goal`` (z_d, (4,)) with ``thrower`` and ``planner`` (as :func:`learn` takes them)."""
+        z = np.asarray(goal, float)
+        pred = self.predict(z)
+        start = pred.virtual if self.informative(pred) else z.copy()
+        skip = not self.needs_trials(pred)
+        self.goals_taught += 1
+        if skip:
+            plan = planner(model, start)
+            if plan.feasible:
+                return Teaching(z, pred, start, None, plan)
+        options = self.options.learn
+        if self.informative(pred):  # the prediction vouches for the first throw on target: no confirmation needed
+            options = dataclasses.replace(options, confirm_trials=0)
+        run = learn(model, z, thrower, planner, options, start=start)
+        self.observe(run)
+        return Teaching(z, pred, start, run)
+
+    def observe(self, run: LearningRun) -> None:
+        """Every clean measured trial of ``run`` into the model, then a fit."""
+        for t in run.trials:
+            if t.clean:
+                self.add(t.virtual_goal, t.observation.measured, t.observation.measured_std)
+        self.model.fit()
+
+    def add(self, virtual, measured, measured_std=None) -> None:
+        """One measured throw (a trial's, or a production throw's)."""
+        self.model.add(virtual, measured, measured_std)
