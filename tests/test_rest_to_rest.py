@@ -83,9 +83,10 @@ def _check_motion(motion, cons, theta_a, theta_b):
     assert w[0] == 0.0 and w[1] == 0.0
     t, theta, theta_dot, theta_ddot = dense_samples(motion)
     assert theta_dot[0] == pytest.approx(0.0, abs=1e-12) and abs(theta_dot[-1]) < 1e-6
-    slacks = cons.slacks(theta, theta_dot, theta_ddot)
+    kept = np.isfinite(motion.floors)
+    slacks = cons.slacks(theta, theta_dot, theta_ddot)[:, kept]
     assert slacks.min() >= 0.0
-    assert np.all(slacks.min(axis=0) >= motion.floors - 1e-3)
+    assert np.all(slacks.min(axis=0) >= motion.floors[kept] - 1e-3)
     # the motion is monotone and stays between its ends
     assert np.all(np.diff(theta) * np.sign(theta_b - theta_a) >= -1e-12)
 
@@ -120,9 +121,20 @@ def test_the_carry_keeps_the_grasp_and_is_as_fast_as_it_allows(paper_model, thet
     cons = carry_constraints(paper_model, radius)
     _check_motion(motion, cons, theta_a, theta_b)
     grasp = cons.grasp_rows
-    assert np.all(motion.floors[grasp] > 0)  # the grasp kept with a margin, not merely ≥ 0
+    assert np.all(motion.floors[grasp] > 0)  # the grasp kept with a margin, not merely ≥ 0 (friction too, above −50°)
     best = fastest_time(cons, motion.floors, theta_a, theta_b)
     assert best * (1 - 2e-3) <= motion.duration <= best * 1.02, (motion.duration, best)
+
+
+def test_below_where_friction_holds_the_part_rests_on_the_outer_stopper(paper_model):
+    # μ = 1.2: below θ = −atan(1.2) ≈ −50° the plate's friction cannot hold the block at rest; the carry there
+    # keeps every other row (the stopper holds it, as in the paper's model) and drops only the friction's
+    cons = carry_constraints(paper_model, 0.28)
+    motion = plan_carry(paper_model, 0.28, -math.pi / 6, -0.95)
+    _check_motion(motion, cons, -math.pi / 6, -0.95)
+    dropped = [n for n, f in zip(cons.names, motion.floors) if not np.isfinite(f)]
+    assert dropped == ["slip"]
+    assert plan_carry(paper_model, 0.28, -math.pi / 6, -0.6).floors[cons.names.index("slip")] > 0
 
 
 def test_a_part_that_cannot_rest_on_the_way_has_no_carry(paper_model):

@@ -60,6 +60,12 @@ class RestToRestOptions:
     round_tol: float = 1e-9  # stop when Σβ grows by less than this (relative)
     grasp_floor: float = 0.2
     torque_headroom: float = 0.1
+    # rows dropped where the part at rest cannot keep them: below θ ≈ −50° (μ = 1.2) no friction holds the part
+    # from sliding onto the outer stopper, and it rests there, against the stopper, as the paper's model has it
+    optional: tuple[str, ...] = ("slip",)
+    # of the friction's slack at rest, the carry keeps this much (at 0.5 the compliant contact let the block creep
+    # 0.5–0.8 mm down the plate while carried at −30…−44°)
+    slip_share: float = 0.8
 
 
 @dataclass(frozen=True, eq=False)
@@ -71,9 +77,9 @@ class RestToRest:
     theta_start, theta_end : rad.
     segment : the phase-plane profile (None for no motion).
     duration : s — the motion time T.
-    floors : (k,) normalised slack each row of the constraint set was held to.
+    floors : (k,) normalised slack each row of the constraint set was held to (−inf: an optional row dropped).
+    reports : every kept row at its tightest instant on the dense check.
     margins : (6,) smallest normalised slack per group on the dense check (+inf: no such rows).
-    reports : every row at its tightest instant on the dense check.
     status : the LP's status (cvxpy's names); ``feasible``: solved, and every row ≥ 0 on the dense check.
     reason : why not (None when feasible).
     feedforward : (7,) the nominal torque's form τ = feedforward · f(θ, θ̇, θ̈) for this motion's load.
@@ -180,9 +186,11 @@ def _floors(cons: ConstraintSet, theta_start: float, theta_end: float, options: 
     if grasp.size:
         path = np.linspace(theta_start, theta_end, 201)
         rest = _constant_slacks(cons.coeffs[grasp], path).min(axis=0)  # each grasp row at rest along the path
-        if np.any(rest <= 0):
+        optional = np.isin(np.asarray(cons.names)[grasp], options.optional)
+        if np.any((rest <= 0) & ~optional):
             return None
-        floors[grasp] = np.minimum(options.grasp_floor, 0.5 * rest)
+        share = np.where(optional, options.slip_share, 0.5)
+        floors[grasp] = np.where(rest > 0, np.minimum(options.grasp_floor, share * rest), -np.inf)
     return floors
 
 
@@ -191,7 +199,7 @@ def _solve(data: _SegmentData, floors: np.ndarray, bS: float, b_bar: np.ndarray,
     groups, ca, cb, _, const, sw = data.numbers(bS, b_bar)
     # rows whose slack grows with |θ̇|: the chord √b ≥ b / θ̇_max (b ≤ θ̇_max² on every feasible profile)
     cb = cb + np.maximum(data.C[:, W], 0.0) * bS / w_max
-    floor = floors[data.rows]
+    floor = np.where(np.isfinite(floors[data.rows]), floors[data.rows], -1e6)  # a dropped row: never binding
     K, R = sw.shape[0] - 1, len(groups)
     j = np.repeat(np.arange(K), R)
     q = np.tile(np.arange(R), K)
@@ -250,10 +258,11 @@ def _checked(cons: ConstraintSet, motion: RestToRest) -> RestToRest:
     slacks = cons.slacks(theta, theta_dot, theta_ddot)
     lowest = slacks.argmin(axis=0)
     values = slacks[lowest, np.arange(slacks.shape[1])]
+    kept = np.isfinite(motion.floors) if motion.floors.size == values.size else np.ones(values.size, bool)
     reports = tuple(ConstraintReport(name, GROUPS[g], float(v * cons.scales[g]), float(v), float(t[i]))
-                    for name, g, v, i in zip(cons.names, cons.groups, values, lowest))
+                    for name, g, v, i, k in zip(cons.names, cons.groups, values, lowest, kept) if k)
     margins = np.full(len(GROUPS), np.inf)
-    np.minimum.at(margins, cons.groups, values)
+    np.minimum.at(margins, cons.groups[kept], values[kept])
     feasible = motion.feasible and bool(np.all(margins >= TOL.feasible_margin))
     reason = motion.reason
     if motion.feasible and not feasible:

@@ -8,9 +8,11 @@ arm to the load pose — and runs it on the plant: the loading from the belt's
 end (:mod:`cell.sim.loading`), then the cycle (:class:`cell.sim.throw.Cycle`).
 
 The return waits until the part has left the arm's reach: the planned
-flight's CoM farther from the pivot than the plate's far end plus the part's
-own radius and ``REACH_MARGIN_M``, for good (the compiler certified the
-flight against the arm braked and held, not against the arm moving back).
+flight's CoM farther from the pivot than the arm's far end (the thin plate
+reaches beyond the main plate's end at large radii) plus the part's own
+radius and ``REACH_MARGIN_M``, for good (the compiler certified the flight
+against the arm braked and held, not against the arm moving back; returning
+as soon as the arm stopped, the arm caught the blocks thrown right of it).
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ import numpy as np
 from cell.model.flight import flight_states
 from cell.plan.rest_to_rest import RestToRest, plan_carry, plan_return
 from cell.sim.loading import LoadRecord, load_part
+from cell.sim.world import PLATE_MARGIN
 from cell.sim.throw import Cycle, JointMotion, RestStop, ThrowCommand, run_trial
 
 from .conveyor import ConveyorSpec
@@ -90,9 +93,15 @@ class CycleRunner:
     def __init__(self, plant, model, body, conveyor: ConveyorSpec, seed: int = 0):
         self.plant, self.model, self.body, self.conveyor = plant, model, body, conveyor
         self.seed = int(seed)
-        self.reach = (plant.spec.arm.plate_length / 2 + abs(plant.spec.arm.pivot_offset) + part_radius(body)
-                      + REACH_MARGIN_M)
         self._carry = lru_cache(maxsize=16)(self._plan_carry)
+
+    def reach(self, radius: float) -> float:
+        """How far from the pivot [m] the part must be before the arm may move back: the arm's far end (the
+        main plate, or the thin plate and its outer stopper beyond it), the part's own radius, a margin."""
+        spec, res = self.plant.spec, self.body.resting
+        plate = spec.arm.plate_length / 2 + abs(spec.arm.pivot_offset)
+        thin = radius + res.l_A + spec.stoppers.outer_clearance + spec.stoppers.thickness + PLATE_MARGIN
+        return max(plate, thin) + part_radius(self.body) + REACH_MARGIN_M
 
     def _plan_carry(self, radius: float, theta0: float) -> JointMotion:
         return joint_motion(plan_carry(self.model, radius, self.conveyor.load_angle, theta0))
@@ -111,7 +120,8 @@ class CycleRunner:
         """The cycle around ``command`` (``plan``'s) with the part where ``load`` left it."""
         theta0 = float(np.ravel(plan.trajectory.evaluate(0.0)[0])[0])
         return Cycle(self.conveyor.load_angle, self._carry(float(command.radius), theta0), self.plan_return,
-                     return_delay=clear_after(plan, self.model, self.reach), part_offset=tuple(map(float, load.offset)),
+                     return_delay=clear_after(plan, self.model, self.reach(float(command.radius))),
+                     part_offset=tuple(map(float, load.offset)),
                      rest=rest)
 
     def run(self, plan, command: ThrowCommand, load: LoadRecord):
