@@ -246,7 +246,7 @@ def learning_line(label: str, stats: dict) -> str:
             f"{100 * stats['first_within_paper']:.0f} %)")
 
 
-def peer_run(job_path, compiled, seed: int, carry_over: bool):
+def peer_run(job_path, compiled, seed: int, carry_over: bool, teach_to: str = "placing"):
     """The compiled job run again on the plant without a log (a sweep's NullLogger), learning as asked."""
     from cell.plan import reset_caches
     from cell.run import RunOptions
@@ -258,7 +258,7 @@ def peer_run(job_path, compiled, seed: int, carry_over: bool):
     reset_caches()
     job = load_job(job_path)
     t = time.perf_counter()
-    jr = JobRun(job, compiled, NullLogger(), RunOptions(seed=seed, images=False, carry_over=carry_over))
+    jr = JobRun(job, compiled, NullLogger(), RunOptions(seed=seed, images=False, carry_over=carry_over, teach_to=teach_to))
     outcomes = jr.run()
     result = RunResult(job.name, "", job.layout.data.capture, tuple(outcomes), Timing(plan=jr.wall_plan, simulate=jr.wall_sim),
                        seed, False, jr.throughput)
@@ -330,7 +330,7 @@ def main() -> int:
         stats = learning_stats(result)
         print("    " + learning_line("learning, carried over", stats), flush=True)
         if n == max(args.sizes) and not args.no_peer and probe.compiled is not None:
-            peer, peer_wall = peer_run(job, probe.compiled, args.seed, carry_over=False)
+            peer, peer_wall = peer_run(job, probe.compiled, args.seed, carry_over=False, teach_to="paper")
             paper = learning_stats(peer)
             print("    " + learning_line(f"peer, the paper's learning at every nest ({peer_wall:.0f} s)", paper))
             print(f"    carried over × paper's: trials per part "

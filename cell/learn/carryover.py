@@ -45,6 +45,8 @@ from .virtual_goal import TargetTolerance
 # what the inputs vary over in a cell: the prior length scales (and the unit the fit works in)
 INPUT_SCALE = np.array([0.3, 0.3, 0.5, 1.0])  # m, m, rad, m/s
 LENGTH_BOUNDS = (0.05, 20.0)  # in units of INPUT_SCALE
+MAX_ITERATIONS = 60  # of L-BFGS-B per start (a warm start converges in far fewer)
+REFIT_GROWTH = 1.25  # the hyperparameters are fitted again once the points have grown by this factor
 
 
 def tolerance_vector(tol: TargetTolerance) -> np.ndarray:
@@ -173,7 +175,8 @@ class _GP:
         best = (self.objective(x0)[0], x0)
         for k in range(starts):
             start = x0 if k == 0 else rng.uniform(lo, hi)
-            res = optimize.minimize(self.objective, start, jac=True, method="L-BFGS-B", bounds=bounds)
+            res = optimize.minimize(self.objective, start, jac=True, method="L-BFGS-B", bounds=bounds,
+                                    options={"maxiter": MAX_ITERATIONS})
             if res.fun < best[0]:
                 best = (float(res.fun), res.x)
         self.params = best[1]
@@ -193,6 +196,7 @@ class CorrectionModel:
         self._c: list[np.ndarray] = []
         self._var: list[np.ndarray] = []
         self._rng = np.random.default_rng(options.seed)
+        self._fitted_at = 0  # points at the last fit
 
     @property
     def points(self) -> int:
@@ -228,14 +232,17 @@ class CorrectionModel:
             gp.set_data(X, C[:, i], V[:, i])
 
     def fit(self) -> None:
-        """Fit the hyperparameters to the points so far (from ``fit_after`` points on; before that, the priors)."""
-        if self.points < self.options.fit_after:
+        """Fit the hyperparameters to the points so far: from ``fit_after`` points on (before that, the priors), again
+        each time the points have grown by ``REFIT_GROWTH`` (a warm start; every fit costs O(n³) per evaluation)."""
+        if self.points < self.options.fit_after or (self._fitted_at and self.points < REFIT_GROWTH * self._fitted_at):
             return
+        starts = self.options.starts if not self._fitted_at else 1
+        self._fitted_at = self.points
         for i, gp in enumerate(self._gps):
             t = self.tol[i]
             bounds = np.log(np.array([[1e-3 * t, 50.0 * t], [0.05 * t, 50.0 * t]] + [LENGTH_BOUNDS] * 4
                                      + [[1e-3 * t, 2.0 * t]]))
-            gp.fit(self._rng, self.options.starts, bounds)
+            gp.fit(self._rng, starts, bounds)
 
     def predict(self, goal) -> Prediction:
         """The correction at ``goal`` z_d (4,): its mean, standard deviation and the points it rests on."""

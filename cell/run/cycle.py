@@ -90,9 +90,11 @@ class CycleTimes:
 class CycleRunner:
     """Runs plans as cycles on ``plant`` (a :class:`~cell.sim.plant.Plant`, its world a cell's) for one part and model."""
 
-    def __init__(self, plant, model, body, conveyor: ConveyorSpec, seed: int = 0):
+    def __init__(self, plant, model, body, conveyor: ConveyorSpec, seed: int = 0, theta: float | None = None):
+        """``theta``: where the arm is now (None: at the load pose); every episode starts where the last left it."""
         self.plant, self.model, self.body, self.conveyor = plant, model, body, conveyor
         self.seed = int(seed)
+        self.theta = conveyor.load_angle if theta is None else float(theta)
         self._carry = lru_cache(maxsize=16)(self._plan_carry)
 
     def reach(self, radius: float) -> float:
@@ -113,18 +115,24 @@ class CycleRunner:
         """A part from the belt's end onto the arm waiting with its plate at ``radius`` [m]; ``stream``
         seeds the carrier's placement error."""
         rng = np.random.default_rng([self.seed, *stream])
-        return load_part(self.plant.world, self.conveyor.belt, self.conveyor.load_angle, radius,
-                         self.model.torque_form(radius), rng)
+        load = load_part(self.plant.world, self.conveyor.belt, self.conveyor.load_angle, radius,
+                         self.model.torque_form(radius), rng, theta_start=self.theta)
+        self.theta = float(load.theta[-1])
+        return load
 
     def cycle(self, plan, command: ThrowCommand, load: LoadRecord, rest: RestStop | None = None) -> Cycle:
         """The cycle around ``command`` (``plan``'s) with the part where ``load`` left it."""
         theta0 = float(np.ravel(plan.trajectory.evaluate(0.0)[0])[0])
         return Cycle(self.conveyor.load_angle, self._carry(float(command.radius), theta0), self.plan_return,
                      return_delay=clear_after(plan, self.model, self.reach(float(command.radius))),
-                     part_offset=tuple(map(float, load.offset)),
-                     rest=rest)
+                     part_offset=tuple(map(float, load.offset)), rest=rest, arm_start=float(load.theta[-1]))
 
     def run(self, plan, command: ThrowCommand, load: LoadRecord):
         """The cycle of ``command`` on the plant (a learning trial's): its record."""
-        return run_trial(self.plant.world, command, cycle=self.cycle(plan, command, load))
+        return self.ran(run_trial(self.plant.world, command, cycle=self.cycle(plan, command, load)))
+
+    def ran(self, record):
+        """Note where a cycle's record left the arm (the next episode starts there); the record."""
+        self.theta = float(record.theta[-1])
+        return record
 

@@ -78,6 +78,8 @@ class RunOptions:
     ``planner_faults``: planner failures to inject while learning (tests; see :mod:`cell.learn.faults`).
     ``carry_over``: predict each goal's first virtual goal from the goals taught before it, and throw no trial
     when the prediction lands the part (False: the paper's learning at every goal, from the goal itself).
+    ``teach_to``: when a trial is on target — ``placing``: within half the landing tolerance (what a throw must
+    hit to be placed; ẏ within 0.05 m/s); ``paper``: the paper's 2.5 mm, 0.1°, 0.01 m/s.
     """
 
     seed: int = 0
@@ -86,6 +88,7 @@ class RunOptions:
     plan_time_limit_s: float | None = 30.0
     planner_faults: tuple[PlannerFault, ...] = ()
     carry_over: bool = True
+    teach_to: str = "placing"
 
 
 IMAGE_GOALS = 12
@@ -150,8 +153,10 @@ class JobRun:
                             stiffness=None if land.stiffness_N_per_mm is None else land.stiffness_N_per_mm * 1e3)
         self.conveyor = ConveyorSpec.of(job.layout)
         placement = TargetTolerance(PLACEMENT_SHARE * self.tol.position, PLACEMENT_SHARE * self.tol.angle, PLACEMENT_YDOT_MPS)
-        teach = TeachOptions(learn=LearnOptions(max_trials=options.max_trials), placement=placement)
-        self.teacher = Teacher(teach if options.carry_over else dataclasses.replace(teach, predict=False))
+        on_target = placement if options.teach_to == "placing" else TargetTolerance()
+        teach = TeachOptions(learn=LearnOptions(max_trials=options.max_trials, tolerance=on_target), placement=placement,
+                             predict=options.carry_over)
+        self.teacher = Teacher(teach)
         self.placed: list[PlacedPart] = []
         self.outcomes: dict[int, PartOutcome] = {}
         self.taught: dict[int, _Taught] = {}
@@ -159,6 +164,7 @@ class JobRun:
         self.cycles: list[PartCycle] = []
         self.throughput: Throughput | None = None
         self.teach_end = 0.0
+        self.arm_theta = None  # where the plant's arm is between cycles (None: at the load pose)
         self.wall_plan = 0.0
         self.wall_sim = 0.0
 
@@ -223,7 +229,8 @@ class JobRun:
     def _plant_for(self, throw: _Throw, dynamic: bool, placed: bool):
         plant = cell_plant(self.spec, throw.body, self.contents(dynamic=dynamic, placed=placed))
         runner = None if self.conveyor is None else CycleRunner(plant, throw.model, throw.body, self.conveyor,
-                                                                 seed=self.options.seed * 100003 + throw.goal.order)
+                                                                 seed=self.options.seed * 100003 + throw.goal.order,
+                                                                 theta=self.arm_theta)
         return plant, runner
 
     # ------------------------------------------------------------------ teach
@@ -251,6 +258,8 @@ class JobRun:
             self._log_teaching(throw, thrower, teaching)
             self.taught[goal.order] = _Taught(throw, teaching, self._after_learning(throw, teaching))
         finally:
+            if runner is not None:
+                self.arm_theta = runner.theta
             plant.close()
 
     def _log_teaching(self, throw: _Throw, thrower: SimThrower, teaching) -> None:
@@ -419,6 +428,8 @@ class JobRun:
         try:
             return self._production(throw, taught, plan, chosen, plant, runner, targets, target_nominal, arrival, start)
         finally:
+            if runner is not None:
+                self.arm_theta = runner.theta
             plant.close()
 
     def _production_plan(self, goal, taught):
@@ -452,6 +463,8 @@ class JobRun:
             cycle = runner.cycle(plan, command, load, rest=rest)
         plant.world.contents = self.contents(dynamic=self.capture == "physics")
         prod = run_production(plant.world, command, targets, self.capture, cycle=cycle)
+        if runner is not None:
+            runner.ran(prod.trial)
         self.wall_sim += prod.trial.wall_time_s
         goal_pose = scene3d.goal_pose_world(goal.x, goal.y, goal.phi, throw.part.pose(goal.resting_pose))
         expected = self._expected(targets, target_nominal, prod, goal_pose)

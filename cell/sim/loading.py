@@ -132,17 +132,20 @@ def carrier_path(world: World, belt: BeltEnd, load_angle: float, radius: float, 
     return [(c0, a0), (c1, a0), (c2, load_angle), (c3, load_angle), (c4, load_angle)]
 
 
-def load_part(world: World, belt: BeltEnd, load_angle: float, radius: float, hold_feedforward, rng=None) -> LoadRecord:
+def load_part(world: World, belt: BeltEnd, load_angle: float, radius: float, hold_feedforward, rng=None,
+              theta_start: float | None = None) -> LoadRecord:
     """Load the world's part from the belt's end onto the arm held at ``load_angle`` [rad], the plate at ``radius`` [m].
 
     ``hold_feedforward`` (7,): the nominal torque's form for holding the arm (with its part); ``rng`` draws the
-    carrier's random placement error (None: none). The world is built afresh.
+    carrier's random placement error (None: none); ``theta_start``: where the arm is when the loading starts
+    (None: at the load angle; the cycle before may leave it a little short, and the hold pulls it in while the
+    carrier travels). The world is built afresh.
     """
     wall0 = time.perf_counter()
     spec, lo = world.spec, world.spec.loading
     dt = spec.sim.time_step
     error = lo.placement_error + (float(rng.normal(0.0, lo.placement_noise)) if rng is not None and lo.placement_noise > 0 else 0.0)
-    world.build(radius, load_angle)
+    world.build(radius, load_angle if theta_start is None else float(theta_start))
     path = carrier_path(world, belt, load_angle, radius, error)
     pos_xy = np.array([p for p, _ in path])
     angles = np.array([a for _, a in path])

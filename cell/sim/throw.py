@@ -112,6 +112,7 @@ class Cycle:
     return_delay: float = 0.0
     part_offset: tuple[float, float, float] = (0.0, 0.0, 0.0)
     rest: RestStop | None = None
+    arm_start: float | None = None  # where the arm is when the cycle starts (None: at the load angle)
 
 
 def _step_means(motion: JointMotion, t_start: np.ndarray, dt: float) -> np.ndarray:
@@ -168,7 +169,8 @@ def run_trial(world: World, command: ThrowCommand, on_step=None, cycle: Cycle | 
         th_r[:n_carry], w_r[:n_carry] = th_c, w_c
         tau_ff[:n_carry] = _step_means(cycle.carry, t[:n_carry], dt)
 
-    world.build(command.radius, float(th_r[0]), None if cycle is None else cycle.part_offset)
+    arm_start = float(th_r[0]) if cycle is None or cycle.arm_start is None else float(cycle.arm_start)
+    world.build(command.radius, arm_start, None if cycle is None else cycle.part_offset)
     arm_id, part_id = world.arm_id, world.part_id
     kp, kd = spec.tracking.kp, spec.tracking.kd
     fr = spec.friction

@@ -1,0 +1,137 @@
+"""The production cell: parts loaded from the conveyor in the plant, cycles on one clock, throughput and the queue.
+
+A run of the paper's sorting demo at its conveyor's rate is checked against its own log (every part's arrival,
+loading, release and landing on /events, the arm's angle continuous through every phase, the cycles' phases
+adding up), a job whose conveyor outruns the arm stops with the rate the cell can sustain, and the loading
+itself is checked in PyBullet: set down in pose, or misloaded by as much as the carrier missed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from cell.log.read import iter_log
+from cell.run import RunOptions, format_table, run_job
+from cell.run.conveyor import Queue
+from cell.run.result import PartFailure
+from cell.run.throughput import PHASES
+
+ROOT = Path(__file__).resolve().parents[1]
+pytestmark = pytest.mark.slow
+
+
+@pytest.fixture(scope="module")
+def sorting(tmp_path_factory):
+    out = tmp_path_factory.mktemp("cell") / "sort_three.mcap"
+    result = run_job(ROOT / "tasks" / "sort_three.yaml", out, RunOptions(images=False))
+    return result, list(iter_log(out))
+
+
+def test_the_sorting_demo_keeps_up_with_its_conveyor(sorting):
+    result, _ = sorting
+    assert result.success, [p.reason for p in result.parts]
+    tp = result.throughput
+    assert tp.longest_queue == 0 and tp.overflow is None and len(tp.parts) == 3
+    assert tp.sustainable_per_min >= 30.0  # the issue's goal on the paper's arm (TossingBot: 8.3/min)
+    period = 60.0 / tp.conveyor_rate_per_min
+    for k, c in enumerate(tp.parts):
+        assert c.arrival == pytest.approx(tp.start + k * period, abs=1e-9)
+        assert c.start == pytest.approx(c.arrival, abs=1e-6) and c.phases["wait"] == pytest.approx(0.0, abs=1e-6)
+        assert all(c.phases[p] > 0 for p in ("load", "carry", "throw", "brake", "return"))
+        assert sum(c.phases[p] for p in PHASES if p != "wait") == pytest.approx(c.cycle, abs=1e-6)
+    assert tp.parts_per_min <= tp.conveyor_rate_per_min * len(tp.parts) / (len(tp.parts) - 1) + 1e-9
+    assert 0 < tp.utilisation < 1
+    d = result.to_dict()["throughput"]
+    assert d["longest_queue"] == 0 and len(d["cycles"]) == 3 and {f"{p}_s" for p in PHASES} <= d["cycles"][0].keys()
+    assert "throughput:" in format_table(result) and "sustainable" in format_table(result)
+
+
+def test_the_log_shows_every_cycle_on_one_clock(sorting):
+    result, messages = sorting
+    events = [m.message.message for m in messages if m.topic == "/events"]
+    for o in (1, 2, 3):
+        for word in ("at the belt's end", "production: the carrier takes it", "production: loaded",
+                     "production: released", "production: landed on its target"):
+            assert any(e.startswith(f"#{o} ") and word in e for e in events), (o, word)
+    assert any(e.startswith("teach phase") for e in events) and any(e.startswith("production:") for e in events)
+    arm = [(m.log_time, m.message) for m in messages if m.topic == "/arm/state"]
+    times = np.array([t for t, _ in arm])
+    theta = np.array([a["theta"] for _, a in arm])
+    assert np.all(np.diff(times) > 0)  # one clock, never back
+    assert np.max(np.abs(np.diff(theta))) < math.radians(0.5)  # continuous: no jump between cycles
+    assert times[-1] * 1e-9 >= result.throughput.end - 1e-3
+    phases = {a["phase"] for _, a in arm}
+    assert {"wait", "load", "carry", "dwell", "motion", "brake", "return", "hold"} <= phases
+    cycles = [m.message for m in messages if m.topic == "/cycle"]
+    assert [c["order"] for c in cycles] == [1, 2, 3]
+    assert all(b["start_s"] >= a["end_s"] - 1e-9 for a, b in zip(cycles, cycles[1:]))  # one part at a time
+
+
+def _project(tmp_path: Path, conveyor_lines: str, feed=None) -> Path:
+    for sub in ("parts", "layouts", "tasks"):
+        shutil.copytree(ROOT / sub, tmp_path / sub)
+    layout = tmp_path / "layouts" / "paper_cell.yaml"
+    text = layout.read_text()
+    start = text.index("  rate_per_min: 6")
+    end = text.index("  radius_mm:")
+    layout.write_text(text[:start] + conveyor_lines + text[end:])
+    job = tmp_path / "tasks" / "sort_three.yaml"
+    if feed is not None:
+        text = job.read_text()
+        a, b = text.index("feed:"), text.index("sort:")
+        job.write_text(text[:a] + feed + text[b:])
+    return job
+
+
+def test_a_conveyor_that_outruns_the_arm_stops_with_the_rate_the_cell_sustains(tmp_path):
+    feed = ("feed:\n  sequence:\n" + "".join(f"    - {{part: block, pose: flat, arrive_s: {t}}}\n" for t in (0, 0.1, 0.2)))
+    job = _project(tmp_path, "  rate_per_min: 6\n  load_angle_deg: -30\n  buffer: 1\n", feed)
+    result = run_job(job, tmp_path / "fast.mcap", RunOptions(images=False))
+    assert not result.success
+    tp = result.throughput
+    assert tp.overflow is not None and "outruns the arm" in tp.overflow and "sustains" in tp.overflow
+    sustained = float(tp.overflow.split("sustains ")[1].split(" ")[0])
+    assert sustained == pytest.approx(60.0 / tp.parts[0].cycle, rel=2e-3)  # one cycle seen: its rate
+    assert tp.longest_queue == 2  # the two that arrived while the first was thrown
+    assert result.parts[0].success
+    assert [p.failure for p in result.parts[1:]] == [PartFailure.CONVEYOR_OVERFLOW] * 2
+    assert all(tp.overflow in p.reason for p in result.parts[1:])
+
+
+def test_the_queue_counts_who_waits():
+    q = Queue({1: 0.0, 2: 0.1, 3: 0.2, 4: 5.0}, {1: 0.0, 2: 1.3, 3: 2.6, 4: 5.0})
+    assert q.waiting(0.0) == [] and q.waiting(0.15) == [2] and q.waiting(0.25) == [2, 3] and q.waiting(1.5) == [3]
+    assert q.longest() == (2, 0.2)
+
+
+def test_a_part_is_loaded_in_pose_or_reported_misloaded(paper_cell):
+    from cell.run import scene3d
+    from cell.run.conveyor import ConveyorSpec
+    from cell.sim.cell_world import CellContents, CellWorld
+    from cell.sim.loading import load_part
+    from cell.task.compile.job import load_job
+
+    job = load_job(ROOT / "tasks" / "sort_three.yaml")
+    conveyor = ConveyorSpec.of(job.layout)
+    contents = CellContents(scene3d.static_bodies(job.scene), ())
+    model = paper_cell.model
+    got = {}
+    for error_mm in (0.0, 1.0, 2.5):
+        spec = dataclasses.replace(paper_cell.spec, loading=dataclasses.replace(paper_cell.spec.loading,
+                                                                               placement_error=error_mm * 1e-3))
+        with CellWorld(spec, paper_cell.body, contents) as world:
+            got[error_mm] = load_part(world, conveyor.belt, conveyor.load_angle, 0.28, model.torque_form(0.28))
+    assert not got[0.0].misloaded and got[0.0].distance < 0.2e-3 and abs(got[0.0].offset[2]) < math.radians(0.05)
+    # set down 1 mm out: it stays there (the plate's friction holds it), out of pose by as much
+    assert got[1.0].misloaded and got[1.0].offset[0] == pytest.approx(1.0e-3, abs=0.25e-3) and "mm along the arm" in got[1.0].detail
+    # 2.5 mm out: onto the outer stopper's top, and off the plate
+    assert got[2.5].misloaded and got[2.5].distance > 5e-3
+    # the arm waited at the load pose all along
+    for r in got.values():
+        assert np.max(np.abs(r.theta - conveyor.load_angle)) < math.radians(0.2)
