@@ -380,7 +380,7 @@ def check_log_command(capsys, command: str, log: Path, logs: Path) -> int:
         one_line(code, err, str(log))
         assert not out_dir.exists(), "a report that failed left its folder"
     elif command == "report":
-        assert sorted(p.name for p in out_dir.iterdir()) == sorted(["arm.png", "learning.png", "grasp.png", "flights.png"])
+        assert sorted(p.name for p in out_dir.iterdir()) == sorted(["arm.png", "learning.png", "grasp.png", "flights.png", "timeline.png"])
     return code
 
 

@@ -46,9 +46,15 @@ def test_report_writes_the_figures(log, tmp_path, capsys):
     out = tmp_path / "figs"
     code, stdout, _ = run_cli(capsys, "report", str(log), "-o", str(out))
     assert code == 0
-    for name in ("arm.png", "learning.png", "grasp.png", "flights.png"):
+    for name in ("arm.png", "learning.png", "grasp.png", "flights.png", "timeline.png"):
         data = (out / name).read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 5000
+    from cell.commands.report import collect
+
+    drawn = collect(log)  # the timeline's bars: every part's cycle, its phases from its arrival on
+    assert drawn["cycles"] and set(drawn["cycles"]) == set(drawn["names"])
+    for c in drawn["cycles"].values():
+        assert c["start_s"] == c["arrival_s"] + c["wait_s"] and c["end_s"] > c["start_s"]
     code, _, err = run_cli(capsys, "report", str(log), "-o", str(out))  # never overwrite without --force
     assert code == 2 and "--force" in err
     assert run_cli(capsys, "report", str(log), "-o", str(out), "--force")[0] == 0

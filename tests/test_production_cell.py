@@ -73,14 +73,13 @@ def test_the_log_shows_every_cycle_on_one_clock(sorting):
     assert all(b["start_s"] >= a["end_s"] - 1e-9 for a, b in zip(cycles, cycles[1:]))  # one part at a time
 
 
-def _project(tmp_path: Path, conveyor_lines: str, feed=None) -> Path:
+def _project(tmp_path: Path, buffer: int, feed=None) -> Path:
     for sub in ("parts", "layouts", "tasks"):
         shutil.copytree(ROOT / sub, tmp_path / sub)
     layout = tmp_path / "layouts" / "paper_cell.yaml"
     text = layout.read_text()
-    start = text.index("  rate_per_min: 6")
-    end = text.index("  radius_mm:")
-    layout.write_text(text[:start] + conveyor_lines + text[end:])
+    assert "  buffer: 4 " in text
+    layout.write_text(text.replace("  buffer: 4 ", f"  buffer: {buffer} "))
     job = tmp_path / "tasks" / "sort_three.yaml"
     if feed is not None:
         text = job.read_text()
@@ -91,7 +90,7 @@ def _project(tmp_path: Path, conveyor_lines: str, feed=None) -> Path:
 
 def test_a_conveyor_that_outruns_the_arm_stops_with_the_rate_the_cell_sustains(tmp_path):
     feed = ("feed:\n  sequence:\n" + "".join(f"    - {{part: block, pose: flat, arrive_s: {t}}}\n" for t in (0, 0.1, 0.2)))
-    job = _project(tmp_path, "  rate_per_min: 6\n  load_angle_deg: -30\n  buffer: 1\n", feed)
+    job = _project(tmp_path, 1, feed)
     result = run_job(job, tmp_path / "fast.mcap", RunOptions(images=False))
     assert not result.success
     tp = result.throughput
@@ -130,8 +129,8 @@ def test_a_part_is_loaded_in_pose_or_reported_misloaded(paper_cell):
     assert not got[0.0].misloaded and got[0.0].distance < 0.2e-3 and abs(got[0.0].offset[2]) < math.radians(0.05)
     # set down 1 mm out: it stays there (the plate's friction holds it), out of pose by as much
     assert got[1.0].misloaded and got[1.0].offset[0] == pytest.approx(1.0e-3, abs=0.25e-3) and "mm along the arm" in got[1.0].detail
-    # 2.5 mm out: onto the outer stopper's top, and off the plate
-    assert got[2.5].misloaded and got[2.5].distance > 5e-3
+    # 2.5 mm out, past the 2 mm gap: it comes down on the outer stopper's edge, slips off it against the stopper
+    assert got[2.5].misloaded and got[2.5].offset[0] == pytest.approx(2.0e-3, abs=0.1e-3)
     # the arm waited at the load pose all along
     for r in got.values():
         assert np.max(np.abs(r.theta - conveyor.load_angle)) < math.radians(0.2)
