@@ -362,7 +362,9 @@ def test_camera_outliers_in_a_job_are_rejected_and_reported(paper_job, tmp_path)
 
 @pytest.mark.slow
 def test_a_slipping_part_in_a_job_is_a_reported_fault(paper_job, tmp_path):
-    slippery = lambda s: dataclasses.replace(s, contact=dataclasses.replace(s.contact, plate_friction=0.5))  # noqa: E731
+    # 0.6: the plate still holds the part at the load pose (tan 30° = 0.58; at 0.5 it slides onto the outer stopper and
+    # is misloaded), but not under the carry and the throw, planned for the arm's 1.2
+    slippery = lambda s: dataclasses.replace(s, contact=dataclasses.replace(s.contact, plate_friction=0.6))  # noqa: E731
     outcome, log = _job_run(paper_job, tmp_path, "slip", slippery, max_trials=3)
     kinds_seen = [f["kind"] for f in outcome.faults]
     assert K.GRASP_LOST in kinds_seen and not outcome.learned
