@@ -134,3 +134,38 @@ def test_a_part_is_loaded_in_pose_or_reported_misloaded(paper_cell):
     # the arm waited at the load pose all along
     for r in got.values():
         assert np.max(np.abs(r.theta - conveyor.load_angle)) < math.radians(0.2)
+
+
+def test_a_part_misloaded_in_production_is_reported_and_not_thrown(tmp_path):
+    """Taught on a carrier that sets parts down in place, produced on one that sets them 1 mm out (twice the
+    misload tolerance): the part settles out of pose, is reported with how far off, and is not thrown."""
+    from cell.log import McapLog
+    from cell.run.emit import RunLogger
+    from cell.run.orchestrate import JobRun
+    from cell.sim.settings import plant_spec
+    from cell.task.compile.compiler import compile_job
+    from cell.task.compile.job import load_job
+
+    job = load_job(ROOT / "tasks" / "paper_throw.yaml")
+    compiled, spec = compile_job(job), plant_spec(job.layout)
+    out = tmp_path / "misload.mcap"
+    with McapLog(out) as log:
+        run = JobRun(job, compiled, RunLogger(log, spec, images=False), RunOptions(images=False), spec=spec)
+        (goal,) = compiled.goals
+        run.teach_goal(goal)
+        run.teach_end = run.clock
+        run.spec = dataclasses.replace(spec, loading=dataclasses.replace(spec.loading, placement_error=1e-3))
+        run.produce_all(compiled.goals)
+    outcome = run.outcomes[goal.order]
+    assert not outcome.success and outcome.failure == PartFailure.MISLOADED
+    loading = outcome.details["loading"]
+    assert loading["misloaded"] and loading["offset_mm"] == pytest.approx(1.0, abs=0.25)
+    assert outcome.reason.startswith("misloaded: ") and "mm along the arm" in outcome.reason
+    (cycle,) = run.throughput.parts
+    assert cycle.misloaded and cycle.phases["load"] > 0 and "throw" not in cycle.phases
+    messages = list(iter_log(out))
+    assert not [m for m in messages if m.topic == "/plan" and m.message["throw"] == "production"]  # never thrown
+    assert not [m for m in messages if m.topic == "/arm/state" and m.log_time * 1e-9 > cycle.start
+                and m.message["phase"] in ("carry", "motion", "brake")]
+    assert any(m.topic == "/events" and "misloaded" in m.message.message and "not thrown" in m.message.message
+               for m in messages)
