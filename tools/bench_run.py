@@ -1,15 +1,19 @@
-"""Benchmark `cell run` (issue 6): the sorting demo end to end and its split, and how the cost grows with the work.
+"""Benchmark `cell run` (issues 6, 16): the sorting demo end to end and its split, how the cost grows with the work,
+and the production cell's numbers — its rate in simulated time, and how many trials its teaching needs.
 
 Run: ``python tools/bench_run.py [--sizes 3 9 27] [--seed 0] [--capture physics|ideal] [--rule vertical|clear] [--workers N]
-[--keep DIR]``
-(~4 min on 2 cores; the timings move by ~10 % between runs, the counts do not).
+[--keep DIR] [--no-peer]``
+(``--sizes 27``: 17 min on 2 cores shared with other work, 5.5 min of CPU; the timings move by ~10 % between runs
+on a quiet machine, the counts do not).
 
 What is measured
 ----------------
 sort_three  ``cell run tasks/sort_three.yaml`` as a user runs it (images on): wall time and its split —
             load, compile (nests, ẏ windows, plans, certified clearances), plan (the learner's replans),
             simulate (every PyBullet trial and production throw), log (building and writing messages),
-            render (the camera images) — and the log's size.
+            render (the camera images) — and the log's size; then the cell in simulated time (``cell:``): parts
+            per minute at the conveyor's rate, the sustainable rate (one part per mean cycle), the arm's
+            utilisation, the longest queue at the belt's end, the teach phase.
 scaling     generated sorting jobs of 3, 9 and 27 blocks (images off, ``capture: physics``) into a floor of
             pallets (below): the same split per part, how many parts were placed, and where the compile and
             the simulation spend their time (probes wrapped around ``cell.task.compile.compiler``'s steps for the
@@ -52,6 +56,22 @@ All 3, 9 and 27 blocks placed; per part 5.9, 4.5 and 3.6 s of wall time (0.75× 
   holds the whole cell as it is at that goal's turn (10 pallets and up to 26 blocks in the largest), and
   PyBullet's collision detection grows with them.
 * Learning, logging and planning per part are flat (3.0–3.9 trials per part; log 0.29–0.36 s, 1.4–1.6 MB).
+
+The production cell (issue 16; measured 2026-12-17, ``--sizes 27``, 2 cores shared with other work)
+------------------------------------------------------------------------------------------------
+``sort_three`` at its conveyor's 6/min: 3/3 placed, longest queue 0, 8.4 parts/min over its 21.5 s of production
+(3 parts in 2 periods and a cycle), sustainable 43.8/min (mean cycle 1.37 s: load 0.50–0.51, carry 0.25–0.27,
+throw 0.09–0.23, brake 0.02–0.03, return 0.25–0.47 with its wait for the part to clear the arm, settle 0–0.13),
+the arm busy 19 %.
+``sort_27``: 25/27 placed, sustainable 33.2/min (mean cycle 1.81 s), no queue; 2.41 trials per part carried over
+against 4.26 with the paper's learning at every nest (the peer: 0.57×; plan + simulate 0.33×), both placing the
+same 25. Of the 24 nests after the first three, 5 needed no trial and the first throw landed within the placing
+tolerance at 17 % — short of the issue's ≤ 1.5 trials and 80 %. Where it falls short: left of the arm (13 nests)
+the prediction carries (5 of the 10 after the first three taught without a trial, the others' first throws
+1–5 mm off, one more trial each); right of it, from x ≈ 1 m out, the plan's own first throw misses by 84–87 mm
+and 15° (the releases near θ̇_max = 12.57 rad/s: the two outermost nests cannot be planned at all), a
+correction that grows faster than the GP's trend from the nearer nests, whose σ (0.2–0.3 of the tolerance
+there) is overconfident: 2–10 trials each.
 """
 
 from __future__ import annotations

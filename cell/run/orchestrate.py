@@ -408,9 +408,11 @@ class JobRun:
         throw = taught.throw
         self.logger.event("info", "throw", f"#{goal.order} {goal.part} → {throw.base['target'] or 'no target'}: start")
         arrival = self.queue.arrivals.get(goal.order, self.clock)
-        if self.conveyor is not None and self.clock < arrival:
-            self.logger.wait(int(round(arrival * 1e9)))
-        start = max(self.clock, arrival)
+        arrival_ns = int(round(arrival * 1e9))
+        if self.conveyor is not None and self.logger.clock < arrival_ns:
+            self.logger.wait(arrival_ns)
+        # the clock counts whole ns: a part the arm waited for is taken as it arrives, not 1e-15 s later (in the queue)
+        start = arrival if self.logger.clock <= arrival_ns else self.clock
         if taught.refused is not None:
             self.queue.taken[goal.order] = start  # taken off the belt, never loaded
             return taught.refused
