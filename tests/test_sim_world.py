@@ -173,3 +173,18 @@ def test_the_compilers_braked_arm_is_where_the_plants_arm_stops(paper_trial):
     body = arm.body(u)
     report = sweep(flying_pieces(part, "flat"), motion, [body])
     assert report.bodies[0].distance < 0 and report.bodies[0].time > body.after
+
+
+def test_a_world_interrupted_while_it_builds_closes_quietly(paper_cell, monkeypatch):
+    """Ctrl-C inside World.__init__ (before its client exists): the half-built World's __del__ must not raise."""
+    import cell.sim.world as world_module
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(world_module, "Client", interrupted)
+    with pytest.raises(KeyboardInterrupt):
+        World(paper_cell.spec, paper_cell.body)
+    half = World.__new__(World)  # what __del__ sees of it
+    half.close()
+    half.__del__()

@@ -134,7 +134,8 @@ class World:
 
     # ------------------------------------------------------------------ lifecycle
     def close(self) -> None:
-        if self.client is not None:
+        # getattr: a World whose __init__ was interrupted (Ctrl-C while it builds) has no client yet, and __del__ runs
+        if getattr(self, "client", None) is not None:
             try:
                 self.client.disconnect()
             except pybullet.error:
