@@ -12,6 +12,7 @@ frame, which lies along the arm while it rides on it).
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -23,6 +24,7 @@ from .tolerances import TOL
 TWO_PI = 2.0 * np.pi
 SPEED_CAP = 4.0  # the inverse searches release speeds up to this multiple of θ̇_max
 FAST = 1.25  # feasible roots only: cells beyond this multiple of θ̇_max (or of the radius range) are not refined
+MEMO_SIZE = 4096  # inverses remembered (a compile asks for the same goal from its windows, its probes and its plans)
 
 
 def wrap_angle(angle):
@@ -203,8 +205,34 @@ def _polish(u, goal, d, gravity, iterations=8):
     return u
 
 
+_memo: OrderedDict = OrderedDict()
+
+
 def flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int = 4000,
                    feasible_only: bool = False) -> list[FlightRoot]:
+    """Every u with g(u) = goal (see :func:`_flight_inverse`), remembered.
+
+    The inverse is a pure function of its arguments: an answer asked for again (the compiler asks for one
+    goal from its ẏ windows, its clearance probes and its plans) is the list found the first time, its
+    roots' ``u`` read-only. The last ``MEMO_SIZE`` answers are kept.
+    """
+    goal = np.asarray(goal, float)
+    key = (goal.tobytes(), float(d), float(gravity), box, int(samples), bool(feasible_only))
+    found = _memo.get(key)
+    if found is None:
+        found = tuple(_flight_inverse(goal, d, gravity, box, samples, feasible_only))
+        for root in found:
+            root.u.setflags(write=False)
+        _memo[key] = found
+        if len(_memo) > MEMO_SIZE:
+            _memo.popitem(last=False)
+    else:
+        _memo.move_to_end(key)
+    return list(found)
+
+
+def _flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int = 4000,
+                    feasible_only: bool = False) -> list[FlightRoot]:
     """Every u with g(u) = goal and 0 < t_f ≤ box.flight_time_max, θ̇_t > 0.
 
     Release speeds are searched up to SPEED_CAP·θ̇_max. Roots outside the rest

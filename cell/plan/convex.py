@@ -34,11 +34,19 @@ from .result import Optimality, PlanFailure, PlanResult, PlanStatus, SolverStats
 from .sqp import SQPOptions, plan_result, release_reproduces_goal, solve_from
 
 MIN_SWEEP = 0.02  # rad: the shortest motion from θ_0 to θ_t the search considers
+PRUNE_MARGIN = 1e-6  # a wind-up grid point this far below the best so far is not time-bounded (search_windup)
 TIME_LIMIT_REASON = "planning time limit"  # how every timed-out plan's reason begins (its failure: TIME_LIMIT)
 
 
 class PlanTimeout(Exception):
     """The wall-clock budget ran out between two solves (caught by :func:`plan_convex`)."""
+
+
+class _Feasible(Exception):
+    """A search asked only whether a feasible motion exists found one: it stops there (``until_feasible``)."""
+
+    def __init__(self, search: StartAngleSearch):
+        self.search = search
 
 
 @dataclass(frozen=True)
@@ -125,12 +133,16 @@ def _coarse(options: ConvexOptions) -> PhasePlaneOptions:
 
 
 def search_start_angle(model: ThrowModel, release_u, options: ConvexOptions = ConvexOptions(), final: bool = True,
-                       cons=None, grid_size: int | None = None, deadline: Deadline = NO_DEADLINE) -> StartAngleSearch:
+                       cons=None, grid_size: int | None = None, deadline: Deadline = NO_DEADLINE,
+                       until_feasible: bool = False) -> StartAngleSearch:
     """The start angle of a monotone motion (θ̇ ≥ 0) that maximises the phase-plane objective.
 
     A coarse grid of θ_0, then Brent's bounded search around the best. With
     ``final`` the program is solved once more on the full grid at the best
-    angle; without, the coarse solution there is returned.
+    angle; without, the coarse solution there is returned. With
+    ``until_feasible`` (and not ``final``) the search stops at the first
+    motion whose smallest margin is positive and returns it: the question
+    was only whether one exists; the angles tried until then are the same.
     """
     theta_t = float(release_u[0])
     lo, hi = model.arm.theta_min + 1e-3, theta_t - MIN_SWEEP
@@ -142,39 +154,47 @@ def search_start_angle(model: ThrowModel, release_u, options: ConvexOptions = Co
         if theta0 not in seen:
             deadline.check()
             seen[theta0] = solve_phase_plane(model, release_u, theta0, coarse, cons)
+            if until_feasible and seen[theta0].smallest > 0:
+                raise _Feasible(StartAngleSearch(theta0, None, seen[theta0], (theta0,), (seen[theta0].objective,), len(seen)))
         return seen[theta0].objective
 
-    if hi <= lo:
-        theta0 = lo
-    else:
-        grid = np.linspace(lo, hi, grid_size or options.search_grid)
-        values = np.array([value(float(t)) for t in grid])
-        i = int(np.argmax(values))
-        theta0 = float(grid[i])
-        if np.isfinite(values[i]):
-            res = minimize_scalar(
-                lambda t: -value(float(t)) if np.isfinite(value(float(t))) else 1e9,
-                bounds=(grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]), method="bounded",
-                options={"xatol": options.search_xtol, "maxiter": options.search_maxiter},
-            )
-            if -res.fun >= values[i]:
-                theta0 = float(res.x)
-    if final:
-        deadline.check()
-    solution = solve_phase_plane(model, release_u, theta0, options.phase_plane, cons) if final else None
-    if solution is None:
-        value(theta0)
-        solution = seen[theta0]
-    order = sorted(seen)
-    return StartAngleSearch(theta0, None, solution, tuple(order), tuple(seen[t].objective for t in order),
-                            len(seen) + int(final))
+    if until_feasible and final:
+        raise ValueError("until_feasible asks for the search grid's motions only (final=False)")
+    try:
+        if hi <= lo:
+            theta0 = lo
+        else:
+            grid = np.linspace(lo, hi, grid_size or options.search_grid)
+            values = np.array([value(float(t)) for t in grid])
+            i = int(np.argmax(values))
+            theta0 = float(grid[i])
+            if np.isfinite(values[i]):
+                res = minimize_scalar(
+                    lambda t: -value(float(t)) if np.isfinite(value(float(t))) else 1e9,
+                    bounds=(grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]), method="bounded",
+                    options={"xatol": options.search_xtol, "maxiter": options.search_maxiter},
+                )
+                if -res.fun >= values[i]:
+                    theta0 = float(res.x)
+        if final:
+            deadline.check()
+        solution = solve_phase_plane(model, release_u, theta0, options.phase_plane, cons) if final else None
+        if solution is None:
+            value(theta0)
+            solution = seen[theta0]
+        order = sorted(seen)
+        return StartAngleSearch(theta0, None, solution, tuple(order), tuple(seen[t].objective for t in order),
+                                len(seen) + int(final))
+    except _Feasible as found:
+        return found.search
 
 
 def search_windup(model: ThrowModel, release_u, options: ConvexOptions = ConvexOptions(), final: bool = True,
-                  cons=None, deadline: Deadline = NO_DEADLINE) -> StartAngleSearch:
+                  cons=None, deadline: Deadline = NO_DEADLINE, until_feasible: bool = False) -> StartAngleSearch:
     """The best wind-up: rest at θ_0, swing back to θ_turn < θ_0, then forward to the release.
 
-    A coarse grid over (θ_turn, θ_0), then Nelder–Mead from the best point.
+    A coarse grid over (θ_turn, θ_0), then Nelder–Mead from the best point. ``until_feasible``: as for
+    :func:`search_start_angle`.
     """
     theta_t = float(release_u[0])
     arm = model.arm
@@ -185,39 +205,50 @@ def search_windup(model: ThrowModel, release_u, options: ConvexOptions = ConvexO
     if turn_hi <= turn_lo:
         return None
 
-    def value(x) -> float:
+    def value(x, below: float = -np.inf) -> float:
         turn = float(np.clip(x[0], turn_lo, turn_hi))
         start = float(np.clip(x[1], turn + MIN_SWEEP, arm.theta_max - 1e-3))
         key = (turn, start)
         if key not in seen:
             deadline.check()
-            seen[key] = solve_phase_plane(model, release_u, start, coarse, cons, theta_turn=turn)
+            seen[key] = solve_phase_plane(model, release_u, start, coarse, cons, theta_turn=turn, below=below)
+            if until_feasible and seen[key].smallest > 0 and not seen[key].unbounded_only:
+                raise _Feasible(StartAngleSearch(start, turn, seen[key], (), (), len(seen)))
         return seen[key].objective
 
-    n = options.windup_grid
-    turns = np.linspace(turn_lo, turn_hi, n)
-    best, best_x = -np.inf, None
-    for turn in turns:
-        for frac in np.linspace(0.2, 1.0, n):
-            start = turn + MIN_SWEEP + frac * (arm.theta_max - 1e-3 - turn - MIN_SWEEP)
-            v = value((turn, start))
-            if v > best:
-                best, best_x = v, (turn, start)
-    if not np.isfinite(best):
-        return None
-    minimize(lambda x: -value(x) if np.isfinite(value(x)) else 1e9, np.array(best_x), method="Nelder-Mead",
-             options={"maxfev": options.windup_maxfev, "xatol": options.search_xtol, "fatol": 1e-7})
-    key = max(seen, key=lambda k: seen[k].objective)  # every point Nelder–Mead tried is in ``seen``
-    turn, start = key
-    if final:
-        deadline.check()
-    solution = (solve_phase_plane(model, release_u, start, options.phase_plane, cons, theta_turn=turn)
-                if final else seen[key])
-    return StartAngleSearch(start, turn, solution, (), (), len(seen) + int(final))
+    if until_feasible and final:
+        raise ValueError("until_feasible asks for the search grid's motions only (final=False)")
+    try:
+        n = options.windup_grid
+        turns = np.linspace(turn_lo, turn_hi, n)
+        best, best_x = -np.inf, None
+        for turn in turns:
+            for frac in np.linspace(0.2, 1.0, n):
+                start = turn + MIN_SWEEP + frac * (arm.theta_max - 1e-3 - turn - MIN_SWEEP)
+                # a grid point is wanted only if it beats the best so far (a tie keeps the earlier): one too slow
+                # for the B-spline that cannot (its time-bounded objective is lower still; PRUNE_MARGIN for the
+                # convexification rounds of that program) is not time-bounded. Such a point is never the best, nor,
+                # with a negative objective, feasible: its smallest margin is at most objective / (1 + 6 tie-break)
+                v = value((turn, start), below=(min(best, 0.0) if until_feasible else best) - PRUNE_MARGIN)
+                if v > best:
+                    best, best_x = v, (turn, start)
+        if not np.isfinite(best):
+            return None
+        minimize(lambda x: -value(x) if np.isfinite(value(x)) else 1e9, np.array(best_x), method="Nelder-Mead",
+                 options={"maxfev": options.windup_maxfev, "xatol": options.search_xtol, "fatol": 1e-7})
+        key = max(seen, key=lambda k: seen[k].objective)  # every point Nelder–Mead tried is in ``seen``
+        turn, start = key
+        if final:
+            deadline.check()
+        solution = (solve_phase_plane(model, release_u, start, options.phase_plane, cons, theta_turn=turn)
+                    if final else seen[key])
+        return StartAngleSearch(start, turn, solution, (), (), len(seen) + int(final))
+    except _Feasible as found:
+        return found.search
 
 
 def best_motion(model: ThrowModel, release_u, options: ConvexOptions = ConvexOptions(), final: bool = True,
-                deadline: Deadline = NO_DEADLINE, mono: StartAngleSearch | None = None):
+                deadline: Deadline = NO_DEADLINE, mono: StartAngleSearch | None = None, until_feasible: bool = False):
     """The monotone optimum, or a wind-up when the monotone motion is not certified optimal.
 
     Returns (search, certificate). A wind-up is searched only when the
@@ -225,14 +256,20 @@ def best_motion(model: ThrowModel, release_u, options: ConvexOptions = ConvexOpt
     the release-instant bound: then a motion that swings back first may do
     better (θ̇ < 0 is outside the monotone program). ``mono``: the monotone
     search with these options and ``final``, when the caller has it already.
+    With ``until_feasible`` every search stops at the first feasible motion
+    (see :func:`search_start_angle`): the answer is then that motion, and
+    otherwise the one the whole search gives.
     """
     cons = throw_constraints(model, float(release_u[2]))
     cert = release_bound(cons, float(release_u[0]), float(release_u[1]))
     if mono is None:
-        mono = search_start_angle(model, release_u, options, final, cons, deadline=deadline)
-    if cert.upper_bound - mono.solution.smallest <= options.certified_gap:
+        mono = search_start_angle(model, release_u, options, final, cons, deadline=deadline, until_feasible=until_feasible)
+    if cert.upper_bound - mono.solution.smallest <= options.certified_gap or (until_feasible and mono.solution.smallest > 0):
         return mono, cert
-    fine = search_start_angle(model, release_u, options, final, cons, grid_size=options.search_grid_fine, deadline=deadline)
+    fine = search_start_angle(model, release_u, options, final, cons, grid_size=options.search_grid_fine, deadline=deadline,
+                              until_feasible=until_feasible)
+    if until_feasible and fine.solution.smallest > 0:
+        return replace(fine, solves=fine.solves + mono.solves), cert
     if fine.solution.objective > mono.solution.objective:
         fine = replace(fine, solves=fine.solves + mono.solves)
         mono = fine
@@ -240,8 +277,9 @@ def best_motion(model: ThrowModel, release_u, options: ConvexOptions = ConvexOpt
         mono = replace(mono, solves=fine.solves + mono.solves)
     if not options.windup or cert.upper_bound - mono.solution.smallest <= options.certified_gap:
         return mono, cert
-    wind = search_windup(model, release_u, options, final, cons, deadline=deadline)
-    if wind is not None and wind.solution.objective > mono.solution.objective + 1e-9:
+    wind = search_windup(model, release_u, options, final, cons, deadline=deadline, until_feasible=until_feasible)
+    if wind is not None and (wind.solution.objective > mono.solution.objective + 1e-9
+                             or (until_feasible and wind.solution.smallest > 0)):
         wind = StartAngleSearch(wind.theta0, wind.theta_turn, wind.solution, mono.theta, mono.objective,
                                 mono.solves + wind.solves)
         return wind, cert

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import time
 import warnings
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from functools import lru_cache
 
 import cvxpy as cp
@@ -81,6 +81,9 @@ class PhasePlaneSolution:
     segments: tuple[Segment, ...]  # in time order: [backward,] forward
     rounds: int
     solve_time_s: float  # wall time in cvxpy + Clarabel
+    # the motion is too slow for the B-spline, and its time-bounded optimum was not sought (``below``): the
+    # objective is only an upper bound on that optimum's
+    unbounded_only: bool = False
 
     @property
     def ok(self) -> bool:
@@ -279,16 +282,21 @@ class _SegmentData:
 
 def solve_phase_plane(
     model: ThrowModel, release_u, theta0: float, options: PhasePlaneOptions = PhasePlaneOptions(),
-    cons: ConstraintSet | None = None, theta_turn: float | None = None,
+    cons: ConstraintSet | None = None, theta_turn: float | None = None, below: float = -np.inf,
 ) -> PhasePlaneSolution:
     """Maximise the margins of a motion from rest at θ_0 to the release (θ_t, θ̇_t).
 
-    With ``theta_turn`` < θ_0 the motion first swings back to θ_turn (a wind-up).
+    With ``theta_turn`` < θ_0 the motion first swings back to θ_turn (a wind-up). ``below``: a search that
+    needs the optimum only where it beats this objective says so; a motion too slow for the B-spline whose
+    objective is already no better is returned as it is (``unbounded_only``), since bounding its time can only
+    lower the objective.
     """
     theta_t, theta_dot_t, radius, _ = (float(v) for v in release_u)
     cons = cons if cons is not None else throw_constraints(model, radius)
     sol = _solve(cons, theta_t, theta_dot_t, theta0, theta_turn, options, time_bound=False)
     if sol.ok and options.max_time_s is not None and sol.duration > options.max_time_s:
+        if sol.objective <= below:
+            return replace(sol, unbounded_only=True)
         # too slow for the B-spline to follow: bound the motion time (an SOCP)
         sol = _solve(cons, theta_t, theta_dot_t, theta0, theta_turn, options, time_bound=True,
                      guess=[seg.b for seg in sol.segments])

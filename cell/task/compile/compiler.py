@@ -58,9 +58,6 @@ class CompileOptions:
     final_tol: float = 5e-5  # clearance tolerance of the chosen flight (certified either way)
     inset: float = 0.01  # a rule's optimum on a window's side is taken this far inside
     retries: int = 4  # steps inward when the planner cannot plan the ẏ picked (doubling each time)
-    # the static pass that scores (part, nest) pairs for the assignment looks more coarsely
-    score_step: float = 0.1
-    score_edge_tol: float = 5e-3
     # processes that score the nests: a fixed number, not the machine's cores, so that a compile gives the same
     # numbers to the last bit on any machine (1: in this process)
     workers: int = 2
@@ -151,6 +148,8 @@ class _Context:
         self.progress = progress or (lambda *a, **k: None)  # progress("compile", step=, done=, total=, ...)
         self.models: dict[tuple[str, str], ThrowModel] = {}
         self.arm: dict[tuple, object] = {}
+        self.releases: dict[tuple, dict] = {}  # (part, pose, goal) → what its probers found (``Prober.releases``)
+        self.verdicts: dict[tuple, tuple] = {}  # (part, pose, goal) → its scoring prober's findings (``Prober.known``)
         self.braked: dict[tuple[str, str], BrakedArm] = {}
 
     @property
@@ -176,10 +175,14 @@ class _Context:
         return self.braked[key]
 
     def arm_windows(self, part: PartSpec, pose: str, x: float, y: float, phi: float):
-        key = (part.name, pose, round(x, 12), round(y, 12), round(phi, 12))
+        key = self.goal_key(part, pose, x, y, phi)
         if key not in self.arm:
-            self.arm[key] = ydot_windows(self.model(part, pose), x, y, phi)
+            self.arm[key] = ydot_windows(self.model(part, pose), x, y, phi, exact=False)
         return self.arm[key]
+
+    @staticmethod
+    def goal_key(part: PartSpec, pose: str, x: float, y: float, phi: float) -> tuple:
+        return (part.name, pose, round(x, 12), round(y, 12), round(phi, 12))
 
 
 def flying_pieces(part: PartSpec, pose: str) -> tuple[np.ndarray, ...]:
@@ -188,13 +191,13 @@ def flying_pieces(part: PartSpec, pose: str) -> tuple[np.ndarray, ...]:
     return project([p - com for p in part_pieces(part)], R_AP(part.pose(pose)))
 
 
-def _windows(ctx: _Context, part, pose, goal, bodies, coarse: bool) -> tuple[Prober, GoalWindows]:
+def _windows(ctx: _Context, part, pose, goal, bodies) -> tuple[Prober, GoalWindows]:
     o = ctx.options
     x, y, phi = goal
-    prober = Prober(ctx.model(part, pose), flying_pieces(part, pose), bodies, x, y, phi,
-                    tol=5e-4 if coarse else o.probe_tol, arm=ctx.braked_arm(part, pose))
-    gw = goal_windows(prober, ctx.arm_windows(part, pose, x, y, phi),
-                      step=o.score_step if coarse else o.ydot_step, edge_tol=o.score_edge_tol if coarse else o.edge_tol)
+    key = ctx.goal_key(part, pose, x, y, phi)
+    prober = Prober(ctx.model(part, pose), flying_pieces(part, pose), bodies, x, y, phi, tol=o.probe_tol,
+                    arm=ctx.braked_arm(part, pose), releases=ctx.releases.setdefault(key, {}), known=ctx.verdicts.get(key))
+    gw = goal_windows(prober, ctx.arm_windows(part, pose, x, y, phi), step=o.ydot_step, edge_tol=o.edge_tol)
     return prober, gw
 
 
@@ -205,7 +208,7 @@ def solve_goal(ctx: _Context, order: int, arrival: Arrival, part: PartSpec, plac
     goal = goal_pose(placed, R_AP(part.pose(pose)))
     assert goal is not None  # load_job rejected every pose that would need a turn out of the plane
     x, y, phi = goal
-    prober, gw = _windows(ctx, part, pose, goal, bodies, coarse=False)
+    prober, gw = _windows(ctx, part, pose, goal, bodies)
     base = dict(order=order, part=part.name, resting_pose=pose, target=placed.name, rule=rule.name,
                 x=x, y=y, phi=phi, windows=gw.windows, arm_windows=tuple(gw.arm.windows))
     ydot, why = pick(rule, gw, prober)
@@ -262,8 +265,9 @@ def _score(ctx: _Context, arrival: Arrival, nest: Nest, rule, cache: dict) -> fl
         part = job.parts[arrival.part]
         placed = held_in(part, nest, nest.name)
         goal = goal_pose(placed, R_AP(part.pose(arrival.pose)))
-        prober, gw = _windows(ctx, part, arrival.pose, goal, job.scene.bodies(job.margin, nest), coarse=True)
+        prober, gw = _windows(ctx, part, arrival.pose, goal, job.scene.bodies(job.margin, nest))
         ydot, _ = pick(ctx.ydot_rule(rule.rule("clear")), gw, prober)
+        ctx.verdicts.setdefault(ctx.goal_key(part, arrival.pose, *goal), prober.known())
         cache[key] = -np.inf if ydot is None else margin_at(ctx.model(part, arrival.pose), *goal, ydot, ConvexOptions())
     return cache[key]
 
@@ -272,7 +276,7 @@ def _score_all(ctx: _Context) -> dict:
     """Every (arrival kind, nest) score the assignment will look up, on the compile's workers (:mod:`.fork_map`).
 
     Returns the cache :func:`_score` reads; the planner's ẏ windows computed on the way come back too, into
-    ``ctx.arm``, for the throws that use them.
+    ``ctx.arm``, and the releases its probes found, into ``ctx.releases``, for the throws that use them.
     """
     job = ctx.job
     todo: dict[tuple, tuple] = {}
@@ -286,7 +290,7 @@ def _score_all(ctx: _Context) -> dict:
         arrival, nest, rule = item
         before = set(ctx.arm)
         value = _score(ctx, arrival, nest, rule, {})
-        return value, {k: v for k, v in ctx.arm.items() if k not in before}
+        return value, {k: (v, ctx.releases.get(k, {}), ctx.verdicts.get(k)) for k, v in ctx.arm.items() if k not in before}
 
     cache: dict = {}
     count = [0]
@@ -299,8 +303,12 @@ def _score_all(ctx: _Context) -> dict:
     scored = fork_map(one, list(todo.values()), ctx.options.workers, chunk_start=reset_caches, on_item=scored_one)
     for key, (value, arm) in zip(todo, scored):
         cache[key] = value
-        for k, v in arm.items():
-            ctx.arm.setdefault(k, v)
+        for k, (windows, releases, verdicts) in arm.items():
+            ctx.arm.setdefault(k, windows)
+            for ydot, released in releases.items():
+                ctx.releases.setdefault(k, {}).setdefault(ydot, released)
+            if verdicts is not None:
+                ctx.verdicts.setdefault(k, verdicts)
     return cache
 
 

@@ -121,14 +121,13 @@ class ClearestYdot(_Maximised):
     name: ClassVar[str] = "clear"
 
     def objective(self, gw: GoalWindows, prober: Prober) -> Callable[[float], float]:
-        grid, cap = gw.arm.grid, self.cap
-        margin = np.where(np.isfinite(gw.arm.margin), gw.arm.margin, -1.0)
+        cap = self.cap
 
         def value_of(v: float) -> float:
             probe = prober(v)
             if not probe.ok:
                 return -np.inf
-            return min(probe.obstacle_slack, cap) + 1e-2 * cap * float(np.interp(v, grid, margin))
+            return probe.obstacle_slack_capped(cap) + 1e-2 * cap * gw.arm.margin_interp(v, missing=-1.0)
 
         return value_of
 

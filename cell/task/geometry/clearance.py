@@ -233,28 +233,89 @@ def sweep(pieces, motion: Motion, bodies, tol: float = TOL_M, initial: int = 32,
         (to 2 % of the slack for bodies farther than 50 tol beyond their requirement).
     initial : intervals the flight is cut into before refining.
     """
-    pieces = tuple(np.asarray(p, float) for p in pieces)
-    rho = max(float(np.linalg.norm(p, axis=1).max()) for p in pieces)
-    T = float(motion.duration)
-    out: list[BodyClearance | int] = []  # in the order given; the index of a body searched below
-    searched: list[Body] = []
-    starts: list[float] = []
-    bodies = tuple(bodies)
-    first = [min(max(float(body.after), 0.0), T) for body in bodies]
-    broad = _broad_bounds(motion, bodies, first, rho)
-    for body, t0, far in zip(bodies, first, broad):
-        if t0 >= T:
-            continue  # the body appears only after the flight's end
-        if far - body.required > FAR_M:
-            out.append(BodyClearance(body.name, body.kind, float(body.required), far, float("nan"), float("nan")))
-            continue
-        out.append(len(searched))
-        searched.append(body)
-        starts.append(t0)
-    if searched:
-        found = _BranchAndBound(Polygons.of(pieces), rho, motion, searched, starts, T, initial, tol).run(max_rounds)
-        out = [found[o] if isinstance(o, int) else o for o in out]
-    return ClearanceReport(tuple(out))
+    return LazySweep(pieces, motion, bodies, tol, initial, max_rounds).report()
+
+
+class LazySweep:
+    """The sweep of one flight, run only as far as the questions asked of it need.
+
+    :func:`sweep` runs every body's branch and bound until its certified bound and its samples agree to the
+    tolerance. Most questions need less: whether the flight is clear is settled for a body as soon as a
+    sample lies inside its requirement (blocked: no refinement can raise the smallest sample) or as soon as
+    every bound of it lies beyond the requirement (clear: halving an interval never lowers its bound — the
+    half's midpoint moves the part by at most half the parent's reach, which the half's own reach, at most
+    half the parent's, covers again — so the final certified distance, the smallest bound or sample, cannot
+    fall below it either). A body so settled is set aside with its search state; a later question that
+    needs more (the clearance capped at some value, or the whole report) takes it up where it stopped, in
+    the same order. Every answer is therefore the one the complete sweep gives, number for number.
+    """
+
+    def __init__(self, pieces, motion: Motion, bodies, tol: float = TOL_M, initial: int = 32, max_rounds: int = 60):
+        pieces = tuple(np.asarray(p, float) for p in pieces)
+        rho = max(float(np.linalg.norm(p, axis=1).max()) for p in pieces)
+        T = float(motion.duration)
+        self._out: list[BodyClearance | int] = []  # in the order given; the index of a body searched below
+        searched: list[Body] = []
+        starts: list[float] = []
+        bodies = tuple(bodies)
+        first = [min(max(float(body.after), 0.0), T) for body in bodies]
+        broad = _broad_bounds(motion, bodies, first, rho)
+        for body, t0, far in zip(bodies, first, broad):
+            if t0 >= T:
+                continue  # the body appears only after the flight's end
+            if far - body.required > FAR_M:
+                self._out.append(BodyClearance(body.name, body.kind, float(body.required), far, float("nan"), float("nan")))
+                continue
+            self._out.append(len(searched))
+            searched.append(body)
+            starts.append(t0)
+        self._searched = searched
+        self._report: ClearanceReport | None = None
+        self.capped: dict[float, float] = {}  # cap → what obstacle_slack_capped gave
+        self._bb = (_BranchAndBound(Polygons.of(pieces), rho, motion, searched, starts, T, initial, tol, max_rounds)
+                    if searched else None)
+
+    def clear(self) -> bool:
+        """Whether every body is clear (its certified distance at least what it requires), as :func:`sweep` says."""
+        if self._bb is not None:
+            bb = self._bb
+            bb.advance(bb.required, stop_if_blocked=True)
+            if np.any(bb.best_d < bb.required):
+                return False
+            done = bb.done()
+            if np.any(bb.certified()[done] < bb.required[done]):
+                return False
+        return all(b.slack >= 0.0 for b in self._out if isinstance(b, BodyClearance))
+
+    def obstacle_slack_capped(self, cap: float) -> float:
+        """``min(report().obstacle_slack, cap)`` [m], searching each obstacle only until it is ``cap`` beyond its requirement."""
+        if cap not in self.capped:
+            self.capped[cap] = self._capped(cap)
+        return self.capped[cap]
+
+    def _capped(self, cap: float) -> float:
+        best = cap
+        for b in self._out:
+            if isinstance(b, BodyClearance) and b.kind == "obstacle":
+                best = min(best, b.slack)
+        if self._bb is not None:
+            bb = self._bb
+            obstacle = np.array([b.kind == "obstacle" for b in self._searched])
+            bb.advance(np.where(obstacle, bb.required + cap, -np.inf))
+            done = bb.done() & obstacle
+            if done.any():
+                best = min(best, float((bb.certified() - bb.required)[done].min()))
+        return best
+
+    def report(self) -> ClearanceReport:
+        """Every body's clearance: the whole sweep."""
+        if self._report is None:
+            if self._bb is not None:
+                self._bb.advance(np.full(len(self._searched), np.inf))
+                found = self._bb.result()
+                self._out = [found[o] if isinstance(o, int) else o for o in self._out]
+            self._report = ClearanceReport(tuple(self._out))
+        return self._report
 
 
 class _BranchAndBound:
@@ -265,9 +326,15 @@ class _BranchAndBound:
     batched distance call; then each body, in arrays segmented by body, takes its smallest sample, closes
     the intervals whose bound cannot undercut it by more than its tolerance, and halves the others — the
     same decisions, in the same order, as a search of that body alone.
+
+    :meth:`advance` runs rounds until every body is done, out of rounds, or *set aside*: a body whose every
+    bound (of its closed intervals, and the parents' of its open ones) has reached its ``stop_above``
+    leaves the rounds with its open intervals; a later call with a higher ``stop_above`` takes it up again
+    (see :class:`LazySweep`).
     """
 
-    def __init__(self, part: Polygons, rho: float, motion: Motion, bodies, starts, T: float, initial: int, tol: float):
+    def __init__(self, part: Polygons, rho: float, motion: Motion, bodies, starts, T: float, initial: int, tol: float,
+                 max_rounds: int = 60):
         self.part, self.rho, self.motion, self.tol = part, rho, motion, tol
         self.table = _Pieces(bodies)
         self.bodies = bodies
@@ -275,32 +342,104 @@ class _BranchAndBound:
         n = len(bodies)
         self.best_d, self.best_t = np.full(n, np.inf), np.zeros(n)
         self.spin = abs(motion.omega) * rho
+        self.max_rounds = max_rounds
+        self.rounds = np.zeros(n, int)  # rounds each body has been through
         # open intervals, grouped by body (each body's in its own order)
         lo = [np.linspace(t0, T, initial + 1)[:-1] for t0 in starts]
         self.lo = np.concatenate(lo)
         self.hi = np.concatenate([v + (T - t0) / initial for v, t0 in zip(lo, starts)])
         self.body = np.repeat(np.arange(n), initial)
         self.up = np.full(self.lo.size, np.inf)  # an upper bound on each open interval's distance (from its parent)
+        self.plb = np.full(self.lo.size, -np.inf)  # a lower bound on it (its parent's bound: halving never lowers one)
         # closed intervals: ends, distance at the midpoint, how far it can move, bound, owner (grouped by body, in order)
         self.c_lo, self.c_hi, self.c_d, self.c_delta, self.c_lb = (np.empty(0) for _ in range(5))
         self.c_body = np.empty(0, int)
         self.unresolved_lb, self.unresolved_body = np.empty(0), np.empty(0, int)
+        self.aside: dict[int, tuple[np.ndarray, ...]] = {}  # body → its open intervals (lo, hi, up, plb), set aside
 
-    def run(self, max_rounds: int) -> list[BodyClearance]:
-        for _ in range(max_rounds):
-            if self.lo.size == 0:
-                break
+    def advance(self, stop_above: np.ndarray, stop_if_blocked: bool = False) -> None:
+        """Run rounds until no body is left in them (see the class docstring).
+
+        ``stop_above`` (bodies,) m: a body leaves the rounds once every bound of it is at least this (+1e-12 for
+        rounding; −inf: at once, inf: never). With ``stop_if_blocked`` the rounds stop as soon as some body has a
+        sample inside its requirement.
+        """
+        threshold = np.asarray(stop_above, float) + 1e-12
+        for b in [b for b in self.aside if self._bound_of(b) < threshold[b]]:  # take up again what is needed now
+            self._resume(b)
+        self._set_aside(threshold)
+        while self.lo.size:
+            if stop_if_blocked and np.any(self.best_d < self.required):
+                return
             self._round()
-        if self.lo.size:  # out of rounds: the intervals still open keep their parents' (looser) bounds
-            d, delta = self._evaluate()
-            self.unresolved_lb, self.unresolved_body = d - delta, self.body
-        n = len(self.bodies)
-        lb = np.full(n, np.inf)
+            self._out_of_rounds()
+            self._set_aside(threshold)
+
+    def done(self) -> np.ndarray:
+        """(bodies,) bool: the body's search is complete (its ``certified`` is the final one)."""
+        live = np.zeros(len(self.bodies), bool)
+        live[self.body] = True
+        for b in self.aside:
+            live[b] = True
+        return ~live
+
+    def certified(self) -> np.ndarray:
+        """(bodies,) m: the smallest bound or sample of each body so far (final for the bodies that are done)."""
+        lb = np.full(len(self.bodies), np.inf)
         np.minimum.at(lb, self.c_body, self.c_lb)
         np.minimum.at(lb, self.unresolved_body, self.unresolved_lb)
-        certified = np.minimum(lb, self.best_d)
+        return np.minimum(lb, self.best_d)
+
+    def result(self) -> list[BodyClearance]:
+        certified = self.certified()
         return [BodyClearance(b.name, b.kind, float(b.required), float(c), float(d), float(t))
                 for b, c, d, t in zip(self.bodies, certified, self.best_d, self.best_t)]
+
+    def _bounds(self) -> np.ndarray:
+        """(bodies,) the smallest bound of each body's closed intervals and of its open intervals' parents."""
+        lb = np.full(len(self.bodies), np.inf)
+        np.minimum.at(lb, self.c_body, self.c_lb)
+        np.minimum.at(lb, self.body, self.plb)
+        return lb
+
+    def _bound_of(self, b: int) -> float:
+        own = self.c_lb[self.c_body == b]
+        return float(min(own.min(initial=np.inf), self.aside[b][3].min(initial=np.inf)))
+
+    def _set_aside(self, threshold: np.ndarray) -> None:
+        if not self.lo.size:
+            return
+        live = np.unique(self.body)
+        reached = live[self._bounds()[live] >= threshold[live]]
+        if not reached.size:
+            return
+        leave = np.isin(self.body, reached)
+        for b in reached:
+            mine = self.body == b
+            self.aside[int(b)] = (self.lo[mine], self.hi[mine], self.up[mine], self.plb[mine])
+        keep = ~leave
+        self.lo, self.hi, self.body, self.up, self.plb = (v[keep] for v in (self.lo, self.hi, self.body, self.up, self.plb))
+
+    def _resume(self, b: int) -> None:
+        lo, hi, up, plb = self.aside.pop(b)
+        order = np.argsort(np.concatenate([self.body, np.full(lo.size, b)]), kind="stable")  # keep bodies contiguous
+        self.lo, self.hi, self.up, self.plb = (np.concatenate([a, v])[order] for a, v in (
+            (self.lo, lo), (self.hi, hi), (self.up, up), (self.plb, plb)))
+        self.body = np.concatenate([self.body, np.full(lo.size, b)])[order]
+
+    def _out_of_rounds(self) -> None:
+        """Bodies through ``max_rounds`` rounds keep their open intervals' (looser) bounds, as :func:`sweep` always has."""
+        if not self.lo.size:
+            return
+        spent = self.rounds[self.body] >= self.max_rounds
+        if not spent.any():
+            return
+        d, delta = _evaluate(self.part, self.rho, self.table, self.motion, self.spin, self.lo[spent], self.hi[spent],
+                             self.body[spent], self.up[spent])
+        self.unresolved_lb = np.concatenate([self.unresolved_lb, d - delta])
+        self.unresolved_body = np.concatenate([self.unresolved_body, self.body[spent]])
+        keep = ~spent
+        self.lo, self.hi, self.body, self.up, self.plb = (v[keep] for v in (self.lo, self.hi, self.body, self.up, self.plb))
 
     def _round(self) -> None:
         d, delta = self._evaluate()
@@ -308,6 +447,7 @@ class _BranchAndBound:
         # each body's smallest sample this round (its first, on ties) improves its best if smaller
         seg = np.flatnonzero(np.r_[True, body[1:] != body[:-1]])
         owners = body[seg]
+        self.rounds[owners] += 1
         smallest = np.minimum.reduceat(d, seg)
         first = seg + np.array([int(np.argmax(d[a:b] == m)) for a, b, m in zip(seg, np.r_[seg[1:], d.size], smallest)])
         better = smallest < self.best_d[owners]
@@ -316,15 +456,17 @@ class _BranchAndBound:
         # every interval of the live bodies, closed ones first, then this round's (stable: each body's own order)
         live = np.zeros(len(self.bodies), bool)
         live[owners] = True
-        keep = ~live[self.c_body]  # the closed intervals of bodies already done stay as they are
+        keep = ~live[self.c_body]  # the closed intervals of bodies not in this round stay as they are
         order = np.argsort(np.concatenate([self.c_body[~keep], body]), kind="stable")
         a_lo, a_hi, a_d, a_delta, a_lb, a_body = (np.concatenate([c[~keep], v])[order] for c, v in (
             (self.c_lo, lo), (self.c_hi, hi), (self.c_d, d), (self.c_delta, delta), (self.c_lb, d - delta),
             (self.c_body, body)))
         slack = self.best_d - self.required
         tol_b = np.where(slack > 50 * self.tol, np.maximum(self.tol, REL_TOL * slack), self.tol)
-        # split every interval whose bound could still undercut the samples by more than tol_b
-        open_ = a_lb < (self.best_d - tol_b)[a_body]
+        # split every interval whose bound could still undercut the samples by more than tol_b (a body not yet
+        # sampled, set aside at once, has inf − inf here: it is not in this round)
+        with np.errstate(invalid="ignore"):
+            open_ = a_lb < (self.best_d - tol_b)[a_body]
         closed = ~open_
         self.c_lo, self.c_hi, self.c_d, self.c_delta, self.c_lb, self.c_body = (
             np.concatenate([c[keep], a[closed]]) for c, a in (
@@ -334,10 +476,11 @@ class _BranchAndBound:
         # a half's midpoint lies within its parent's interval: its distance is at most the parent's plus how far
         # the part can move on the parent (the same bound as below, the other way)
         o_up = a_d[open_] + a_delta[open_]
+        o_plb = a_lb[open_]
         m = 0.5 * (o_lo + o_hi)
         order = np.argsort(np.concatenate([o_body, o_body]), kind="stable")  # each body: its left halves, then its right
-        self.lo, self.hi, self.body, self.up = (np.concatenate(v)[order] for v in (
-            (o_lo, m), (m, o_hi), (o_body, o_body), (o_up, o_up)))
+        self.lo, self.hi, self.body, self.up, self.plb = (np.concatenate(v)[order] for v in (
+            (o_lo, m), (m, o_hi), (o_body, o_body), (o_up, o_up), (o_plb, o_plb)))
 
     def _evaluate(self):
         return _evaluate(self.part, self.rho, self.table, self.motion, self.spin, self.lo, self.hi, self.body, self.up)
@@ -356,15 +499,17 @@ class _Pieces:
         x, y = self.poly.x[:, 0], self.poly.y[:, 0]
         self.lo = np.stack([x.min(axis=1), y.min(axis=1)], axis=1)  # (pieces, 2) box corners [m]
         self.hi = np.stack([x.max(axis=1), y.max(axis=1)], axis=1)
+        self.inner = np.stack([x.mean(axis=1), y.mean(axis=1)], axis=1)  # (pieces, 2) a point inside each [m]
 
 
 def _evaluate(part: Polygons, rho: float, table: _Pieces, motion: Motion, spin: float, lo, hi, slot, up):
     """Distances at the midpoints of intervals [lo, hi] (n,) of bodies ``slot`` (n,), and how far the part can move on each.
 
     A body's distance is the smallest over its pieces; ``up`` (n,) bounds it from above (the parent
-    interval's distance plus how far the part moves on it; inf for none). A piece whose box lies farther
-    than ``up`` plus ρ_max from the part's CoM cannot be the nearest (the part lies within ρ_max of its CoM):
-    leaving it out changes no distance, and most pieces of most bodies are left out after the first round.
+    interval's distance plus how far the part moves on it; inf for none), and so does, for each piece, the
+    distance from the CoM to a point inside it plus ρ_max. A piece whose box lies farther than the smaller
+    bound plus ρ_max from the part's CoM cannot be the nearest (the part lies within ρ_max of its CoM):
+    leaving it out changes no distance, and most pieces of most bodies are left out.
     """
     mid = 0.5 * (lo + hi)
     p, phi = motion.at(mid)
@@ -374,7 +519,10 @@ def _evaluate(part: Polygons, rho: float, table: _Pieces, motion: Motion, spin: 
     piece = np.arange(inst.size) - np.repeat(np.cumsum(count) - count, count) + np.repeat(table.first[slot], count)
     gap = np.maximum(np.maximum(table.lo[piece] - p[inst], p[inst] - table.hi[piece]), 0.0)
     bound = np.sqrt(gap[:, 0] * gap[:, 0] + gap[:, 1] * gap[:, 1]) - rho
-    near = (bound <= 0.0) | (bound < up[inst] + 1e-12)  # (a margin for the rounding of both bounds)
+    inner = table.inner[piece] - p[inst]
+    ceiling = up.copy()
+    np.minimum.at(ceiling, inst, np.sqrt(inner[:, 0] * inner[:, 0] + inner[:, 1] * inner[:, 1]) + rho)
+    near = (bound <= 0.0) | (bound < ceiling[inst] + 1e-12)  # (a margin for the rounding of both bounds)
     if not near.all():
         lost = np.bincount(inst[near], minlength=slot.size) == 0  # (cannot happen but through rounding: keep all)
         near |= lost[inst]
