@@ -116,3 +116,11 @@ def paper_trial(paper_cell, paper_plan):
     with Plant(paper_cell.spec, paper_cell.body) as plant:
         record = plant.throw(command_from_plan(paper_plan, paper_cell.model, paper_plan.release.flight_time + 0.005))
     return paper_plan, record
+
+
+@pytest.fixture(autouse=True)
+def own_compile_cache(tmp_path_factory, monkeypatch):
+    """Every test compiles through a compile cache of its own, empty at its start (``cell compile`` and ``cell run``
+    use one by default), outside its ``tmp_path``: no test sees another's entries, none writes into the
+    repository's ``.cell-cache/``."""
+    monkeypatch.setenv("CELL_CACHE_DIR", str(tmp_path_factory.mktemp("cell-cache")))

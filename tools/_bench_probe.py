@@ -17,7 +17,7 @@ the probes wrap, for the duration of the block only,
   Clarabel's own ``solver_stats.solve_time`` and iteration count are kept too;
 * ``cell.plan.phase_plane._solve`` (one convexification loop; a second one with
   ``time_bound`` when the motion is too slow for the B-spline: the SOCP);
-* ``cell.plan.phase_plane._compiled`` (building a DPP program: a cache miss).
+* ``cell.plan.phase_plane_conic.compiled`` (building a DPP program: a cache miss).
 
 Clarabel's own ``solve_time`` (cvxpy's ``solver_stats.solve_time``) includes
 the setup time of the solver's construction, and cvxpy re-uses a solver through
@@ -37,6 +37,7 @@ from cvxpy.reductions.solvers.conic_solvers.clarabel_conif import CLARABEL
 
 import cell.plan.convex as convex_mod
 import cell.plan.phase_plane as pp_mod
+import cell.plan.phase_plane_conic as conic_mod
 from cell.model import ThrowModel
 
 
@@ -108,7 +109,7 @@ def probing(full_phase_plane=None):
 
     real_pp = convex_mod.solve_phase_plane
 
-    def solve_phase_plane(model, release_u, theta0, options=pp_mod.PhasePlaneOptions(), cons=None, theta_turn=None):
+    def solve_phase_plane(model, release_u, theta0, options=pp_mod.PhasePlaneOptions(), cons=None, theta_turn=None, **kw):
         final = options is full_phase_plane if full_phase_plane is not None else options.cells >= 50
         tag = ("final" if final else "search") + ("-windup" if theta_turn is not None else "")
         before = len(probe.rounds)
@@ -116,7 +117,7 @@ def probing(full_phase_plane=None):
         prev, probe._tag = probe._tag, tag
         t0 = time.perf_counter()
         try:
-            sol = real_pp(model, release_u, theta0, options, cons, theta_turn=theta_turn)
+            sol = real_pp(model, release_u, theta0, options, cons, theta_turn=theta_turn, **kw)
         finally:
             probe._tag = prev
         wall = time.perf_counter() - t0
@@ -189,7 +190,7 @@ def probing(full_phase_plane=None):
             probe._tb = False
             probe._loops.append((bool(time_bound), len(probe.rounds) - before))
 
-    real_compiled = pp_mod._compiled
+    real_compiled = conic_mod.compiled
 
     def compiled(*a):
         misses = real_compiled.cache_info().misses
@@ -209,7 +210,7 @@ def probing(full_phase_plane=None):
         patch(cp.Problem, "unpack_results", unpack_results)
         patch(clarabel, "DefaultSolver", new_solver)
         patch(CLARABEL, "solve_via_data", solve_via_data)
-        patch(pp_mod, "_compiled", compiled)
+        patch(conic_mod, "compiled", compiled)
         patch(pp_mod, "_solve", inner_solve)
         patch(ThrowModel, "releases", timed("flight_inverse", ThrowModel.releases))
         patch(convex_mod, "throw_constraints", timed("throw_constraints", convex_mod.throw_constraints))

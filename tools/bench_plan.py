@@ -74,6 +74,7 @@ import numpy as np
 import scipy
 
 import cell.plan.phase_plane as pp_mod
+import cell.plan.phase_plane_conic as conic_mod
 from cell.model import GROUPS, flight_map, throw_constraints
 from cell.plan import ConvexOptions, NLPOptions, PhasePlaneOptions, PlanStatus, SQPOptions, ThrowNLP, plan_convex, plan_sqp, verify
 from cell.plan.certificate import release_bound
@@ -616,7 +617,7 @@ def convex_breakdown(model, z, label, repeats):
 
 def cold_compile(model, z):
     """The first plan_convex in a process: building and canonicalising the DPP programs (lru cache cleared first)."""
-    pp_mod._compiled.cache_clear()
+    conic_mod.compiled.cache_clear()
     opts = ConvexOptions()
     with probing(opts.phase_plane) as pr:
         t0 = time.perf_counter()
@@ -624,7 +625,7 @@ def cold_compile(model, z):
         cold = time.perf_counter() - t0
     warm = timed_convex(model, z, opts, 3)[2]
     first_gpd = [r["data"] for r in pr.rounds]
-    n_shapes = pp_mod._compiled.cache_info().currsize
+    n_shapes = conic_mod.compiled.cache_info().currsize
     print(f"    compile (first call in a process, paper goal): {cold * 1e3:.0f} ms vs {warm * 1e3:.1f} ms warm → {(cold - warm) * 1e3:.0f} ms "
           f"for {n_shapes} program shapes: building the cvxpy expressions {pr.t['compile(build)'] * 1e3:.0f} ms, first canonicalisation "
           f"(get_problem_data, DPP) {sum(sorted(first_gpd)[-n_shapes:]) * 1e3:.0f} ms; cached per process (lru_cache, 32 shapes)")

@@ -12,19 +12,23 @@ def add_parser(sub) -> None:
     p = sub.add_parser("compile", help="compile a job into throw goals (nests, ẏ windows, plans, clearances)")
     p.add_argument("job", metavar="JOB", help="the job file, e.g. tasks/sort_three.yaml")
     p.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians)")
+    p.add_argument("--no-cache", action="store_true",
+                   help="compile from scratch, without reading or writing the compile cache (.cell-cache/ in the project)")
     p.set_defaults(run=run)
 
 
 def run(args) -> int:
     from ..run.progress import Progress
+    from ..task.compile.cache import CompileCache
     from ..task.compile.compiler import compile_job
     from ..task.compile.job import load_job
     from ..task.compile.output import format_table, job_to_dict
 
     job = load_job(args.job)
+    cache = None if args.no_cache else CompileCache.for_job(job)
     with Progress(enabled=sys.stderr.isatty() and not args.json) as progress:  # nothing when not a terminal
         progress("stage", text=f"compiling {job.name}")
-        compiled = compile_job(job, progress=progress)
+        compiled = compile_job(job, progress=progress, cache=cache)
     if args.json:
         print(json.dumps(job_to_dict(compiled), allow_nan=False, ensure_ascii=False))
     else:

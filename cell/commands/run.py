@@ -17,6 +17,8 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians) instead of the table")
     p.add_argument("--no-images", action="store_true", help="leave the camera images out of the log (on by default for short jobs)")
     p.add_argument("--force", action="store_true", help="overwrite an existing log")
+    p.add_argument("--no-cache", action="store_true",
+                   help="compile from scratch, without reading or writing the compile cache (.cell-cache/ in the project)")
     p.set_defaults(run=run)
 
 
@@ -29,7 +31,7 @@ def run(args) -> int:
     # SIGTERM finishes the log like Ctrl-C does; neither cuts a record in half
     with interrupts_between_records(), Progress(enabled=sys.stderr.isatty() and not args.json) as progress:
         result = run_job(args.job, args.output, options, force=args.force, progress=progress,
-                         command_line=["cell", *sys.argv[1:]])
+                         command_line=["cell", *sys.argv[1:]], compile_cache=not args.no_cache)
     if args.json:
         print(json.dumps(result.to_dict(), allow_nan=False, ensure_ascii=False))
     else:

@@ -20,6 +20,8 @@ def add_parser(sub) -> None:
     p.add_argument("-o", "--output", metavar="RESULTS.jsonl", help="the results file (default: <job name>.sweep.jsonl here)")
     p.add_argument("--force", action="store_true", help="overwrite an existing results file")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+    p.add_argument("--no-cache", action="store_true",
+                   help="compile from scratch, without reading or writing the compile cache (.cell-cache/ in the project)")
     p.set_defaults(run=run)
 
 
@@ -92,7 +94,7 @@ def run(args) -> int:
     with interrupts_between_records(), _Progress(sys.stderr.isatty() and not args.json) as progress:
         result = run_sweep(args.job or DEFAULT_JOB, args.samples, ranges, results_path=args.output,
                            scheduler=args.scheduler, workers=args.workers, seed=args.seed, force=args.force,
-                           progress=progress)
+                           progress=progress, compile_cache=not args.no_cache)
     if args.json:
         print(json.dumps(result.to_dict(), allow_nan=False, ensure_ascii=False))
     else:

@@ -16,7 +16,6 @@ from collections import OrderedDict
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import brentq, minimize_scalar
 
 from .bisection import bisect_edge
 from .tolerances import TOL
@@ -338,6 +337,8 @@ def _root(t_root, branch, goal, d, gravity, box):
 
 def _close_pair(t0, t1, branch, goal, d, gravity, k, f_mid):
     """Roots near a local minimum of |f| on [t0, t1]: both of a close pair, or the tangency."""
+    from scipy.optimize import brentq, minimize_scalar  # (here: reading a part file needs no solver)
+
     sign = 1.0 if f_mid >= 0 else -1.0
 
     def f(t):
@@ -360,6 +361,8 @@ def _close_pair(t0, t1, branch, goal, d, gravity, k, f_mid):
 
 
 def _refine(t0, t1, branch, goal, d, gravity, k, f0, f1):
+    from scipy.optimize import brentq
+
     if f0 == 0:
         return t0
     if f1 == 0:

@@ -10,11 +10,14 @@ top surface (which passes through the pivot).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from .tolerances import TOL
+
+if TYPE_CHECKING:
+    import trimesh
 
 
 @dataclass(frozen=True)

@@ -1,16 +1,33 @@
 """Motion planning: from a goal and the nominal model to an arm trajectory.
 
-No pybullet, no mcap: planning imports only the model and solvers.
+No pybullet, no mcap: planning imports only the model and solvers. Every name is loaded on first use
+(``from cell.plan import plan_convex``): a command imports the planners it runs, and cvxpy only a conic
+program needs (:mod:`.phase_plane_conic`).
 """
 
-from .convex import ConvexOptions, plan_convex
-from .nlp import NLPOptions, OBJECTIVES, ThrowNLP
-from .phase_plane import PhasePlaneOptions, reset_caches
-from .windows import YdotWindows, ydot_windows
-from .result import ConstraintReport, PlanFailure, PlanResult, PlanStatus, Release, Samples, SolverStats, StartRecord, Trajectory
-from .planner import DEFAULT_METHOD, METHODS, Planner, plan
-from .sqp import SQPOptions, plan_sqp
-from .verify import Verification, verify
+from __future__ import annotations
+
+import importlib
+
+_HOMES = {
+    "ConvexOptions": ".convex", "plan_convex": ".convex",
+    "NLPOptions": ".nlp", "OBJECTIVES": ".nlp", "ThrowNLP": ".nlp",
+    "PhasePlaneOptions": ".phase_plane", "reset_caches": ".phase_plane",
+    "YdotWindows": ".windows", "ydot_windows": ".windows",
+    "ConstraintReport": ".result", "PlanFailure": ".result", "PlanResult": ".result", "PlanStatus": ".result",
+    "Release": ".result", "Samples": ".result", "SolverStats": ".result", "StartRecord": ".result",
+    "Trajectory": ".result",
+    "DEFAULT_METHOD": ".planner", "METHODS": ".planner", "Planner": ".planner", "plan": ".planner",
+    "SQPOptions": ".sqp", "plan_sqp": ".sqp",
+    "Verification": ".verify", "verify": ".verify",
+}
+
+
+def __getattr__(name: str):
+    if name in _HOMES:
+        return getattr(importlib.import_module(_HOMES[name], __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "ConvexOptions",

@@ -24,18 +24,17 @@ at the solution equals the conservative one to ``round_tol``. The motion
 time T = Σ 2|Δθ| / (√b_j + √b_{j+1}) is bounded above through w (an SOCP),
 only when the unbounded optimum is too slow for the B-spline.
 
-Each program shape is built once with cvxpy parameters (DPP) and cached;
-a solve only swaps numbers. Solver: Clarabel.
+The LPs go to Clarabel directly (:mod:`.phase_plane_lp`); the conic programs (a cone, the time bound) are
+stated once per shape with cvxpy parameters (DPP) and cached (:mod:`.phase_plane_conic`, which alone imports
+cvxpy); a solve only swaps numbers. Solver: Clarabel.
 """
 
 from __future__ import annotations
 
+import sys
 import time
-import warnings
 from dataclasses import dataclass, replace
-from functools import lru_cache
 
-import cvxpy as cp
 import numpy as np
 
 from ..model import ConstraintSet, ThrowModel, throw_constraints
@@ -128,74 +127,6 @@ class _Shape:
     lower_w: bool  # some row's slack grows with √b
 
 
-class _SegmentVars:
-    def __init__(self, shape: _Shape, G_m, need_w: bool):
-        K, R = shape.cells, len(shape.groups)
-        self.beta = cp.Variable(K + 1, nonneg=True)  # b / θ̇_t²: numbers near one for Clarabel
-        self.w = cp.Variable(K + 1, nonneg=True) if need_w else None  # w ≤ √β
-        self.p = {
-            "Ca": cp.Parameter(R),  # row coefficient of θ̈, times θ̇_t² / (2Δθ)
-            "Cb": cp.Parameter(R),  # row coefficient of θ̇², times θ̇_t²
-            "SW": cp.Parameter((K + 1, R), nonpos=True),  # tangent slope ⊗ row coefficient of √b
-            "const": cp.Parameter((K + 1, R)),  # the rest, tangent offsets included
-            "beta_end": cp.Parameter(nonneg=True),
-        }
-        if shape.lower_w:
-            self.p["Cwp"] = cp.Parameter(R, nonneg=True)
-        G = np.zeros((R, 6))
-        G[np.arange(R), shape.groups] = 1.0
-        floor = np.ones((K, 1)) @ cp.reshape(G @ G_m, (1, R), order="C")
-        dbeta = cp.reshape(self.beta[1:] - self.beta[:-1], (K, 1), order="C")
-        ones_R = np.ones((1, R))
-        p = self.p
-
-        def ends(lo: slice):
-            nodes = np.arange(K + 1)[lo]
-            b_col = cp.reshape(self.beta[lo], (K, 1), order="C")
-            expr = (
-                dbeta @ cp.reshape(p["Ca"], (1, R), order="C")
-                + b_col @ cp.reshape(p["Cb"], (1, R), order="C")
-                + cp.multiply(p["SW"][nodes, :], b_col @ ones_R)
-                + p["const"][nodes, :]
-            )
-            if shape.lower_w:
-                expr = expr + cp.reshape(self.w[lo], (K, 1), order="C") @ cp.reshape(p["Cwp"], (1, R), order="C")
-            return expr
-
-        self.constraints = [
-            self.beta[0] == 0,
-            self.beta[K] == p["beta_end"],
-            ends(slice(0, K)) >= floor,
-            ends(slice(1, K + 1)) >= floor,
-        ]
-        if self.w is not None:
-            self.constraints.append(cp.square(self.w) <= self.beta)
-
-
-class _Compiled:
-    """A DPP program for given segment shapes; parameters are set per solve."""
-
-    def __init__(self, shapes: tuple[_Shape, ...], fixed_groups: tuple[int, ...], time_bound: bool, tie_break: float):
-        self.m = cp.Variable(6)
-        self.s = cp.Variable()
-        F = np.zeros((len(fixed_groups), 6))
-        F[np.arange(len(fixed_groups)), fixed_groups] = 1.0
-        self.fixed = cp.Parameter(len(fixed_groups))  # slacks no motion changes (rest at θ_0, joint limits)
-        need_w = time_bound
-        self.segments = [_SegmentVars(shape, self.m, need_w or shape.lower_w) for shape in shapes]
-        cons = [self.m >= self.s, self.m <= MARGIN_CAP, self.fixed >= F @ self.m]
-        for seg in self.segments:
-            cons += seg.constraints
-        if time_bound:
-            self.time_scale = [cp.Parameter(nonneg=True) for _ in shapes]  # 2|Δθ| / (θ̇_t T_max)
-            cons.append(
-                sum(scale * cp.sum(cp.inv_pos(seg.w[:-1] + seg.w[1:])) for scale, seg in zip(self.time_scale, self.segments))
-                <= 1.0
-            )
-        self.problem = cp.Problem(cp.Maximize(self.s + tie_break * cp.sum(self.m)), cons)
-        assert self.problem.is_dcp(dpp=True)
-
-
 def reset_caches() -> None:
     """Forget the compiled programs: the next solves start cold.
 
@@ -204,13 +135,10 @@ def reset_caches() -> None:
     that must give the same result whatever its process solved before (a run,
     a compile, a sweep sample) calls this first.
     """
-    _compiled.cache_clear()
+    conic = sys.modules.get(f"{__package__}.phase_plane_conic")
+    if conic is not None:  # (imported only once a conic program was needed)
+        conic.reset()
     reset_lp()
-
-
-@lru_cache(maxsize=32)
-def _compiled(shapes, fixed_groups, time_bound, tie_break) -> _Compiled:
-    return _Compiled(shapes, fixed_groups, time_bound, tie_break)
 
 
 def segment_rows(cons: ConstraintSet, direction: int) -> tuple[np.ndarray, np.ndarray]:
@@ -264,12 +192,6 @@ class _SegmentData:
         return (self.groups, self.C[:, A] * bK / (2.0 * self.dtheta), self.C[:, B] * bK, self.b_end / bK,
                 self.const + off[:, None] * self.c_wn[None, :], (slope * bK)[:, None] * self.c_wn[None, :])
 
-    def set(self, v: _SegmentVars, bK: float, b_bar: np.ndarray) -> None:
-        p = v.p
-        _, p["Ca"].value, p["Cb"].value, p["beta_end"].value, p["const"].value, p["SW"].value = self.numbers(bK, b_bar)
-        if "Cwp" in p:
-            p["Cwp"].value = np.maximum(self.C[:, W], 0.0) * np.sqrt(bK)
-
     def exact_row_minima(self, b: np.ndarray) -> np.ndarray:
         """(R,) smallest exact slack of each row at both ends of every cell."""
         w = np.sqrt(np.maximum(b, 0.0))
@@ -318,7 +240,9 @@ def _solve(cons, theta_t, theta_dot_t, theta0, theta_turn, options, time_bound, 
     # the common case is an LP: straight to Clarabel; a cone (w ≤ √b) or the time bound goes through cvxpy
     direct = DIRECT_LP and not time_bound and not any(d.shape.lower_w for d in data)
     if not direct:
-        prog = _compiled(tuple(d.shape for d in data), fixed_groups, time_bound, options.tie_break)
+        from .phase_plane_conic import compiled, solve_cvxpy
+
+        prog = compiled(tuple(d.shape for d in data), fixed_groups, time_bound, options.tie_break, MARGIN_CAP)
         prog.fixed.value = fixed_values
         if time_bound:
             for scale, d in zip(prog.time_scale, data):
@@ -336,7 +260,7 @@ def _solve(cons, theta_t, theta_dot_t, theta0, theta_turn, options, time_bound, 
                           options.tie_break, MARGIN_CAP)
             status, value, smallest, margins, betas = lp.status, lp.value, lp.s, lp.margins, lp.betas
         else:
-            status, value, smallest, margins, betas = _solve_cvxpy(prog, data, bK, b_bar)
+            status, value, smallest, margins, betas = solve_cvxpy(prog, data, bK, b_bar)
         total += time.perf_counter() - t0
         if status not in ("optimal", "optimal_inaccurate"):
             break
@@ -354,23 +278,6 @@ def _solve(cons, theta_t, theta_dot_t, theta0, theta_turn, options, time_bound, 
         empty = tuple(Segment(d.theta, np.zeros(K + 1), np.zeros(K), d.direction) for d in data)
         return PhasePlaneSolution(status, -np.inf, -np.inf, np.full(6, -np.inf), empty, 0, total)
     return best
-
-
-def _solve_cvxpy(prog: _Compiled, data, bK: float, b_bar):
-    """One round through the cached cvxpy program: (status, value, s, margins, β per segment)."""
-    for d, v, bb in zip(data, prog.segments, b_bar):
-        d.set(v, bK, bb)
-    try:
-        with warnings.catch_warnings():  # "optimal_inaccurate" is reported in the status
-            warnings.simplefilter("ignore", UserWarning)
-            prog.problem.solve(solver=cp.CLARABEL)
-        status = prog.problem.status
-    except cp.error.SolverError:
-        return "solver_error", -np.inf, -np.inf, None, ()
-    if status not in ("optimal", "optimal_inaccurate"):
-        return status, -np.inf, -np.inf, None, ()
-    return (status, float(prog.problem.value), float(prog.s.value), np.asarray(prog.m.value, float).copy(),
-            tuple(v.beta.value for v in prog.segments))
 
 
 def _exact_objective(data, b_sol, fixed_values, fixed_groups, tie_break) -> float:

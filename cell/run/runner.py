@@ -51,16 +51,18 @@ def _attach_files(log: McapLog, job) -> None:
 
 
 def run_job(job_path=None, out=None, options: RunOptions = RunOptions(), force: bool = False, progress=None,
-            command_line=()) -> RunResult:
+            command_line=(), compile_cache: bool = False) -> RunResult:
     """Run a job file (None: ``tasks/sort_three.yaml``); log to ``out`` (None: ``<job name>.mcap`` here).
+
+    ``compile_cache``: compile through the job's compile cache (:mod:`cell.task.compile.cache`), as ``cell run`` does.
 
     Raises :class:`~cell.task.files.errors.CellInputError` for bad input (the job, or an existing log without ``force``).
     """
     with one_blas_thread():  # faster, and the same bits from the library as from the command line
-        return _run_job(job_path, out, options, force, progress, command_line)
+        return _run_job(job_path, out, options, force, progress, command_line, compile_cache)
 
 
-def _run_job(job_path, out, options: RunOptions, force: bool, progress, command_line) -> RunResult:
+def _run_job(job_path, out, options: RunOptions, force: bool, progress, command_line, compile_cache: bool) -> RunResult:
     from cell.task.compile.job import load_job
 
     progress = progress or (lambda *a, **k: None)
@@ -72,7 +74,7 @@ def _run_job(job_path, out, options: RunOptions, force: bool, progress, command_
     images = options.images if options.images is not None else len(job.feed) <= IMAGE_GOALS
     log = _open_log(out, force)
     logger = RunLogger(log, None, images)
-    stages = _Stages(job, options, log, logger, progress, wall0, t_load)
+    stages = _Stages(job, options, log, logger, progress, wall0, t_load, compile_cache)
     try:
         _start_log(log, job, out, options, images, command_line)
         result = stages.run(str(out))
@@ -122,8 +124,10 @@ def _start_log(log: McapLog, job, out: Path, options: RunOptions, images: bool, 
 class _Stages:
     """A loaded job run into its open log: compile, throw every goal, then the verdicts."""
 
-    def __init__(self, job, options: RunOptions, log: McapLog, logger: RunLogger, progress, wall0: float, t_load: float):
+    def __init__(self, job, options: RunOptions, log: McapLog, logger: RunLogger, progress, wall0: float, t_load: float,
+                 compile_cache: bool = False):
         self.job, self.options, self.log, self.logger, self.progress = job, options, log, logger, progress
+        self.compile_cache = compile_cache
         self.wall0, self.t_load, self.t_compile = wall0, t_load, 0.0
         self.jr: JobRun | None = None
 
@@ -137,13 +141,14 @@ class _Stages:
 
     def compile(self):
         """The compiled job, logged (the cell, the goals, a warning per goal without a throw) and flushed."""
+        from cell.task.compile.cache import CompileCache
         from cell.task.compile.compiler import compile_job
         from cell.task.compile.output import goal_to_dict
 
         job, logger = self.job, self.logger
         self.progress("stage", text=f"compiling {job.name}")
         t = time.perf_counter()
-        compiled = compile_job(job, progress=self.progress)
+        compiled = compile_job(job, progress=self.progress, cache=CompileCache.for_job(job) if self.compile_cache else None)
         self.t_compile = time.perf_counter() - t
         self.jr = JobRun(job, compiled, logger, self.options, self.progress)
         logger.spec = self.jr.spec

@@ -73,8 +73,13 @@ def _client(scheduler: str | None, workers: int):
 
 
 def run_sweep(job_path, samples: int, ranges: tuple[Range, ...], *, results_path=None, scheduler: str | None = None,
-              workers: int | None = None, seed: int = 0, force: bool = False, progress=None) -> SweepResult:
-    """Run ``samples`` seeded samples of the job; see the module docstring. Raises CellInputError for bad input."""
+              workers: int | None = None, seed: int = 0, force: bool = False, progress=None,
+              compile_cache: bool = False) -> SweepResult:
+    """Run ``samples`` seeded samples of the job; see the module docstring. Raises CellInputError for bad input.
+
+    ``compile_cache``: compile through the job's compile cache (:mod:`cell.task.compile.cache`), as ``cell sweep`` does.
+    """
+    from cell.task.compile.cache import CompileCache
     from cell.task.compile.compiler import compile_job
     from cell.task.compile.job import load_job
 
@@ -92,7 +97,7 @@ def run_sweep(job_path, samples: int, ranges: tuple[Range, ...], *, results_path
     progress("stage", text=f"compiling {job.name}")
     reset_caches()  # the same goals whatever this process solved before
     with one_blas_thread():  # as `cell compile` and `run_job` compile it
-        compiled = compile_job(job, progress=progress)
+        compiled = compile_job(job, progress=progress, cache=CompileCache.for_job(job) if compile_cache else None)
     params = draw(ranges, samples, seed)
     progress("stage", text="starting Dask workers" if not scheduler else f"connecting to {scheduler}")
     client, cluster = _client(scheduler, workers)

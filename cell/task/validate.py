@@ -11,6 +11,7 @@ layers: it needs the loader of every kind. The JSON Schema of the files is
 
 from __future__ import annotations
 
+import importlib
 import os
 from pathlib import Path
 
@@ -40,10 +41,6 @@ def file_kind(path: str) -> str | None:
 
 def check(path: str, kind: str | None = None) -> tuple[str | None, list[str]]:
     """Validate one file: (its kind, every problem as a one-line message); no problems → an empty list."""
-    from .compile.job import load_job
-    from .files.load import load_part, load_ranges
-    from .geometry.layout_checks import load_layout
-
     if kind is None:
         try:  # a file that cannot be read or parsed says so, whatever its kind
             kind = file_kind(path)
@@ -52,7 +49,9 @@ def check(path: str, kind: str | None = None) -> tuple[str | None, list[str]]:
     if kind is None:
         return None, [f"{path}: cannot tell what kind of file this is (a part file has resting_poses, a layout an arm, "
                       f"a job a layout); put it in parts/, layouts/ or tasks/, or give --kind"]
-    loader = {"part": load_part, "layout": load_layout, "job": load_job, "ranges": load_ranges}[kind]
+    module, name = {"part": (".files.load", "load_part"), "layout": (".geometry.layout_checks", "load_layout"),
+                     "job": (".compile.job", "load_job"), "ranges": (".files.load", "load_ranges")}[kind]
+    loader = getattr(importlib.import_module(module, __package__), name)  # a part file needs no layout or job checks
     try:
         loader(path)
     except CellInputError as e:

@@ -23,6 +23,7 @@ with ``feasible = False`` and a reason.
 from __future__ import annotations
 
 import time
+import warnings
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
@@ -42,7 +43,10 @@ from ..geometry.planar import project
 from ..geometry.scene import Nest, Placed, goal_pose, held_in, placed_on
 from ..geometry.shapes import part_pieces
 from .assign import assign
+from .cache import CacheWarning, CompileCache, job_key, register
+from .cache import goal_key as cached_goal_key
 from .fork_map import fork_map
+from .goal_work import GoalWork
 from .job import Arrival, JobSpec
 from .ydot import GoalWindows, Prober, Window, goal_windows
 from .ydot_rules import YdotRule, pick, ydot_rule
@@ -134,23 +138,26 @@ class CompiledJob:
     job: str
     goals: tuple[ThrowGoal, ...]
     compile_time_s: float
+    cached: bool = False  # read back whole from the compile cache
 
     @property
     def feasible(self) -> bool:
         return all(g.feasible for g in self.goals)
 
 
-class _Context:
-    """What one compile shares: the job, options, and caches of models and of the planner's windows."""
+register(CompiledJob, ThrowGoal, GoalFailure, Window)  # what a compile's cache entries are made of
 
-    def __init__(self, job: JobSpec, options: CompileOptions, progress=None):
-        self.job, self.options = job, options
+
+class _Context:
+    """What one compile shares: the job, options, models, and each goal's :class:`~.goal_work.GoalWork`."""
+
+    def __init__(self, job: JobSpec, options: CompileOptions, progress=None, cache: CompileCache | None = None):
+        self.job, self.options, self.cache = job, options, cache
         self.progress = progress or (lambda *a, **k: None)  # progress("compile", step=, done=, total=, ...)
         self.models: dict[tuple[str, str], ThrowModel] = {}
-        self.arm: dict[tuple, object] = {}
-        self.releases: dict[tuple, dict] = {}  # (part, pose, goal) → what its probers found (``Prober.releases``)
-        self.verdicts: dict[tuple, tuple] = {}  # (part, pose, goal) → its scoring prober's findings (``Prober.known``)
         self.braked: dict[tuple[str, str], BrakedArm] = {}
+        self.work: dict[tuple, GoalWork] = {}  # goal key → what the compile found about it
+        self._stored: dict[tuple, tuple] = {}  # goal key → (its cache key, the size of what the cache held)
 
     @property
     def cap(self) -> float:
@@ -174,15 +181,64 @@ class _Context:
             self.braked[key] = BrakedArm.of(self.job.layout, self.model(part, pose), self.job.margin)
         return self.braked[key]
 
-    def arm_windows(self, part: PartSpec, pose: str, x: float, y: float, phi: float):
-        key = self.goal_key(part, pose, x, y, phi)
-        if key not in self.arm:
-            self.arm[key] = ydot_windows(self.model(part, pose), x, y, phi, exact=False)
-        return self.arm[key]
-
     @staticmethod
     def goal_key(part: PartSpec, pose: str, x: float, y: float, phi: float) -> tuple:
         return (part.name, pose, round(x, 12), round(y, 12), round(phi, 12))
+
+    def goal(self, part: PartSpec, pose: str, x: float, y: float, phi: float) -> GoalWork:
+        """The work on this goal so far (what the compile cache holds of it, the first time it is asked for)."""
+        key = self.goal_key(part, pose, x, y, phi)
+        if key not in self.work:
+            work = None
+            if self.cache is not None:
+                cache_key = cached_goal_key(self.model(part, pose), (x, y, phi), flying_pieces(part, pose),
+                                     self.braked_arm(part, pose), self.options)
+                stored = self.cache.get("goal", cache_key)
+                if stored is not None:
+                    try:
+                        work = GoalWork.from_payload(stored, self.model(part, pose))
+                    except (ValueError, TypeError, KeyError, AttributeError) as e:
+                        warnings.warn(f"ignoring the compile cache's entry of goal {key}: {e}", CacheWarning, stacklevel=2)
+                self._stored[key] = (cache_key, _size(work))
+            self.work[key] = work if work is not None else GoalWork()
+        return self.work[key]
+
+    def arm_windows(self, part: PartSpec, pose: str, x: float, y: float, phi: float):
+        work = self.goal(part, pose, x, y, phi)
+        if work.windows is None:
+            work.windows = ydot_windows(self.model(part, pose), x, y, phi, exact=False)
+        return work.windows
+
+    def plan(self, part: PartSpec, pose: str, goal, ydot: float) -> PlanResult:
+        """The plan of (x, y, φ, ẏ), made once."""
+        plans = self.goal(part, pose, *goal).plans
+        if ydot not in plans:
+            plans[ydot] = plan(self.model(part, pose), [*goal, ydot])
+        return plans[ydot]
+
+    def margin(self, part: PartSpec, pose: str, goal, ydot: float) -> float:
+        """The best smallest margin of any throw to (x, y, φ, ẏ) (a score), found once."""
+        margins = self.goal(part, pose, *goal).margins
+        if ydot not in margins:
+            margins[ydot] = margin_at(self.model(part, pose), *goal, ydot, ConvexOptions())
+        return margins[ydot]
+
+    def store(self) -> None:
+        """Put the work on every goal that grew into the compile cache."""
+        for key, work in self.work.items():
+            if key in self._stored:
+                cache_key, before = self._stored[key]
+                if _size(work) != before:
+                    self.cache.put("goal", cache_key, work.payload())
+
+
+def _size(work: GoalWork | None) -> tuple:
+    """How much a goal's work holds (what tells whether it grew)."""
+    if work is None:
+        return ()
+    verdicts = sum(len(v) for flights in work.verdicts.values() for v in flights.values())
+    known = -1 if work.windows is None else len(work.windows.known)
+    return (known, len(work.releases), verdicts, len(work.plans), len(work.margins))
 
 
 def flying_pieces(part: PartSpec, pose: str) -> tuple[np.ndarray, ...]:
@@ -194,9 +250,9 @@ def flying_pieces(part: PartSpec, pose: str) -> tuple[np.ndarray, ...]:
 def _windows(ctx: _Context, part, pose, goal, bodies) -> tuple[Prober, GoalWindows]:
     o = ctx.options
     x, y, phi = goal
-    key = ctx.goal_key(part, pose, x, y, phi)
+    work = ctx.goal(part, pose, x, y, phi)
     prober = Prober(ctx.model(part, pose), flying_pieces(part, pose), bodies, x, y, phi, tol=o.probe_tol,
-                    arm=ctx.braked_arm(part, pose), releases=ctx.releases.setdefault(key, {}), known=ctx.verdicts.get(key))
+                    arm=ctx.braked_arm(part, pose), releases=work.releases, verdicts=work.book(o.probe_tol))
     gw = goal_windows(prober, ctx.arm_windows(part, pose, x, y, phi), step=o.ydot_step, edge_tol=o.edge_tol)
     return prober, gw
 
@@ -222,7 +278,7 @@ def solve_goal(ctx: _Context, order: int, arrival: Arrival, part: PartSpec, plac
     model = ctx.model(part, pose)
     reason, failure, plan_failure = None, None, None
     for v in tries:
-        result = plan(model, [x, y, phi, v])
+        result = ctx.plan(part, pose, goal, v)
         if not result.feasible:
             reason = f"the planner finds no feasible motion for ẏ = {v:.3f} m/s: {result.reason}"
             failure, plan_failure = GoalFailure.PLAN_FAILED, result.failure
@@ -241,17 +297,41 @@ def solve_goal(ctx: _Context, order: int, arrival: Arrival, part: PartSpec, plac
                      plan_failure=plan_failure)
 
 
-def compile_job(job: JobSpec, options: CompileOptions = CompileOptions(), progress=None) -> CompiledJob:
+def compile_job(job: JobSpec, options: CompileOptions = CompileOptions(), progress=None,
+                cache: CompileCache | None = None) -> CompiledJob:
     """The throw goals of a loaded job, in throwing order.
 
     ``progress(event, **info)``, if given, is called as the compile goes: ``("compile", step="score", done=k,
     total=n)`` after each (part, nest) pair is scored, ``("compile", step="goal", done=k, total=n, goal=ThrowGoal)``
     after each throw is solved (a sorting job that re-assigns solves some throws again: ``done`` may go back).
+    ``cache`` (:mod:`.cache`): a job compiled before comes from it whole; otherwise each goal's planner work and
+    sweep verdicts found there are used, and what this compile adds is stored.
     """
     t0 = time.perf_counter()
-    ctx = _Context(job, options, progress)
+    key = None
+    if cache is not None:
+        key = job_key(job, options)
+        hit = cache.get("job", key)
+        if _is_compile_of(hit, job):
+            return replace(hit, compile_time_s=time.perf_counter() - t0, cached=True)
+    ctx = _Context(job, options, progress, cache)
     goals = _sort(ctx) if job.data.sort is not None else _assemble(ctx)
-    return CompiledJob(job.name, tuple(goals), time.perf_counter() - t0)
+    compiled = CompiledJob(job.name, tuple(goals), time.perf_counter() - t0)
+    if cache is not None:
+        ctx.store()
+        cache.put("job", key, replace(compiled, compile_time_s=0.0))
+        cache.trim()
+    return compiled
+
+
+def _is_compile_of(value, job: JobSpec) -> bool:
+    """Whether a cache entry looks like a compile of this job (its digest vouches for the rest)."""
+    if not isinstance(value, CompiledJob) or value.job != job.name or len(value.goals) != len(job.feed):
+        return False
+    if not all(isinstance(g, ThrowGoal) for g in value.goals):
+        warnings.warn("ignoring a compile cache entry whose goals are not throw goals", CacheWarning, stacklevel=3)
+        return False
+    return True
 
 
 # --------------------------------------------------------------------------- sorting
@@ -267,16 +347,16 @@ def _score(ctx: _Context, arrival: Arrival, nest: Nest, rule, cache: dict) -> fl
         goal = goal_pose(placed, R_AP(part.pose(arrival.pose)))
         prober, gw = _windows(ctx, part, arrival.pose, goal, job.scene.bodies(job.margin, nest))
         ydot, _ = pick(ctx.ydot_rule(rule.rule("clear")), gw, prober)
-        ctx.verdicts.setdefault(ctx.goal_key(part, arrival.pose, *goal), prober.known())
-        cache[key] = -np.inf if ydot is None else margin_at(ctx.model(part, arrival.pose), *goal, ydot, ConvexOptions())
+        cache[key] = -np.inf if ydot is None else ctx.margin(part, arrival.pose, goal, ydot)
     return cache[key]
 
 
 def _score_all(ctx: _Context) -> dict:
     """Every (arrival kind, nest) score the assignment will look up, on the compile's workers (:mod:`.fork_map`).
 
-    Returns the cache :func:`_score` reads; the planner's ẏ windows computed on the way come back too, into
-    ``ctx.arm``, and the releases its probes found, into ``ctx.releases``, for the throws that use them.
+    Returns the cache :func:`_score` reads; each goal's work (:class:`~.goal_work.GoalWork`: the planner's
+    windows, the releases and the sweeps' verdicts of its probes, its score) comes back too, into
+    ``ctx.work``, for the throws that use it.
     """
     job = ctx.job
     todo: dict[tuple, tuple] = {}
@@ -288,9 +368,10 @@ def _score_all(ctx: _Context) -> dict:
 
     def one(item):
         arrival, nest, rule = item
-        before = set(ctx.arm)
         value = _score(ctx, arrival, nest, rule, {})
-        return value, {k: (v, ctx.releases.get(k, {}), ctx.verdicts.get(k)) for k, v in ctx.arm.items() if k not in before}
+        part = job.parts[arrival.part]
+        key = ctx.goal_key(part, arrival.pose, *goal_pose(held_in(part, nest, nest.name), R_AP(part.pose(arrival.pose))))
+        return value, ({key: ctx.work[key]} if key in ctx.work else {})
 
     cache: dict = {}
     count = [0]
@@ -301,14 +382,11 @@ def _score_all(ctx: _Context) -> dict:
 
     ctx.progress("compile", step="score", done=0, total=len(todo))
     scored = fork_map(one, list(todo.values()), ctx.options.workers, chunk_start=reset_caches, on_item=scored_one)
-    for key, (value, arm) in zip(todo, scored):
+    for key, (value, found) in zip(todo, scored):
         cache[key] = value
-        for k, (windows, releases, verdicts) in arm.items():
-            ctx.arm.setdefault(k, windows)
-            for ydot, released in releases.items():
-                ctx.releases.setdefault(k, {}).setdefault(ydot, released)
-            if verdicts is not None:
-                ctx.verdicts.setdefault(k, verdicts)
+        for k, work in found.items():
+            if ctx.work.get(k) is not work:  # (from a worker)
+                ctx.goal(job.parts[k[0]], k[1], *k[2:]).merge(work)
     return cache
 
 

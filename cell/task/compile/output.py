@@ -49,14 +49,15 @@ def goal_to_dict(g: ThrowGoal) -> dict:
 
 def job_to_dict(job: CompiledJob) -> dict:
     return {"job": job.job, "feasible": job.feasible, "goals": [goal_to_dict(g) for g in job.goals],
-            "compile_time_s": job.compile_time_s}
+            "compile_time_s": job.compile_time_s, "cached": job.cached}
 
 
 def format_table(job: CompiledJob) -> str:
     """A table: one row per throw, then why each ẏ was chosen or why a goal has no throw."""
     head = f"{'#':>2}  {'part':<8} {'pose':<9} {'target':<14} {'x [m]':>7} {'y [m]':>7} {'φ [°]':>7} {'ẏ [m/s]':>8}  " \
            f"{'rule':<9} {'window [m/s], bounded by':<44} {'clear [mm]':>10}"
-    lines = [f"job {job.job}: {len(job.goals)} throw(s), compiled in {job.compile_time_s:.1f} s", head, "-" * len(head)]
+    when = "read from the compile cache" if job.cached else f"compiled in {job.compile_time_s:.1f} s"
+    lines = [f"job {job.job}: {len(job.goals)} throw(s), {when}", head, "-" * len(head)]
     notes = []
     for g in job.goals:
         w = g.window

@@ -26,53 +26,10 @@ from cell.model.bisection import bisect_edge
 from cell.plan import YdotWindows, ydot_windows
 from cell.plan.convex import ConvexOptions, best_motion
 
-from ..geometry.braked_arm import NAME as ARM_BODY
 from ..geometry.braked_arm import BrakedArm
-from ..geometry.clearance import ClearanceReport, LazySweep, Motion
+from ..geometry.clearance import ClearanceReport, FlightSweep, Motion
 
 ARM = "arm"
-
-
-@dataclass(frozen=True)
-class Verdict:
-    """What a probe's sweep found about the bodies it swept: all clear or not, and the obstacle clearance capped
-    at every cap asked (cap → ``min(obstacle_slack, cap)``) [m]."""
-
-    clear: bool
-    capped: dict[float, float]
-
-
-class _KnownAndRest:
-    """A flight's sweep when a :class:`Verdict` on some of its bodies is known: only the others are swept.
-
-    Every body's search is independent of the others', so "clear" is the verdict's and the rest's, and the
-    capped clearance the smaller of the two: the answers of one sweep of them all. A report, when asked for,
-    sweeps every body (``everything``).
-    """
-
-    def __init__(self, verdict: Verdict, rest: LazySweep | None, everything):
-        self.verdict, self.rest, self._everything, self._all = verdict, rest, everything, None
-        self.capped: dict[float, float] = {}
-
-    def _sweep_all(self) -> LazySweep:
-        if self._all is None:
-            self._all = self._everything()
-        return self._all
-
-    def clear(self) -> bool:
-        return self.verdict.clear and (self.rest is None or self.rest.clear())
-
-    def obstacle_slack_capped(self, cap: float) -> float:
-        if cap not in self.capped:
-            if cap in self.verdict.capped:
-                known = self.verdict.capped[cap]
-                self.capped[cap] = known if self.rest is None else min(known, self.rest.obstacle_slack_capped(cap))
-            else:
-                self.capped[cap] = self._sweep_all().obstacle_slack_capped(cap)
-        return self.capped[cap]
-
-    def report(self) -> ClearanceReport:
-        return self._sweep_all().report()
 
 
 @dataclass(frozen=True, eq=False)
@@ -86,7 +43,7 @@ class Probe:
 
     ydot: float
     u: np.ndarray | None
-    flight: LazySweep | _KnownAndRest | None = field(default=None, repr=False)
+    flight: FlightSweep | None = field(default=None, repr=False)
     vx: float = np.nan
 
     @cached_property
@@ -110,10 +67,6 @@ class Probe:
     def obstacle_slack_capped(self, cap: float) -> float:
         """``min(obstacle_slack, cap)`` [m], without refining what lies beyond ``cap``."""
         return -np.inf if self.flight is None else self.flight.obstacle_slack_capped(cap)
-
-    def verdict(self) -> Verdict | None:
-        """What this probe's sweep found (None without a flight), for a prober of the same goal among more bodies."""
-        return None if self.flight is None else Verdict(self.ok, dict(self.flight.capped))
 
     @property
     def descent(self) -> float:
@@ -147,25 +100,22 @@ class Prober:
     """Sweeps the flight to (x, y, φ, ẏ) of one part against fixed bodies; remembers what it tried.
 
     ``releases`` (ẏ → (release u, the arm braked after it) or None: the arm cannot) holds what does not
-    depend on the bodies; ``known`` (the names of some of the bodies, the sweep tolerance, ẏ → :class:`Verdict`)
-    what a prober of the same goal among those bodies alone found: at those ẏ only the other bodies are swept.
-    The compiler hands every prober of one goal the same ``releases``, and its solving pass the scoring pass's
-    verdicts, so that each release is found and each body swept once.
+    depend on the bodies, ``verdicts`` (ẏ → body digest → :class:`~cell.task.geometry.clearance.BodyVerdict`)
+    what the flights' sweeps found of each body, at this prober's tolerance. The compiler hands every prober of
+    one goal the same dicts (and keeps them on disk), so that each release is found once and each body is swept
+    once for each flight: the solving pass sweeps only the parts placed since the scoring pass.
     """
 
     def __init__(self, model: ThrowModel, pieces, bodies, x: float, y: float, phi: float, tol: float = 2e-4,
                  options: ConvexOptions = ConvexOptions(), arm: BrakedArm | None = None, releases: dict | None = None,
-                 known: tuple[tuple[str, ...], float, dict] | None = None):
+                 verdicts: dict | None = None):
         self.model, self.pieces, self.bodies = model, tuple(pieces), tuple(bodies)
         self.arm = arm  # the arm after each release, swept with the fixed bodies (None: not counted)
         self.goal = (float(x), float(y), float(phi))
         self.tol, self.options = tol, options
         self.seen: dict[float, Probe] = {}
         self.releases = {} if releases is None else releases
-        names, known_tol, verdicts = known if known is not None else ((), None, {})
-        same_arm = (arm is None) == (ARM_BODY not in names)
-        self.verdicts = verdicts if known_tol == tol and same_arm else {}
-        self.rest = tuple(b for b in self.bodies if b.name not in set(names))  # what the verdicts do not cover
+        self.verdicts = {} if verdicts is None else verdicts
 
     def release(self, ydot: float) -> np.ndarray | None:
         """The release the planner would use for ẏ (the best margin if several reach the goal), or None."""
@@ -182,11 +132,6 @@ class Prober:
         """What the flight of release u must clear: the fixed bodies and the arm braked after it."""
         return self.bodies if self.arm is None else (*self.bodies, self.arm.body(u))
 
-    def known(self) -> tuple[tuple[str, ...], float, dict]:
-        """What this prober found, as another prober of the same goal takes it (``known``)."""
-        verdicts = {v: p.verdict() for v, p in self.seen.items() if p.flight is not None}
-        return tuple(b.name for b in self.bodies) + ((ARM_BODY,) if self.arm is not None else ()), self.tol, verdicts
-
     def __call__(self, ydot: float) -> Probe:
         ydot = float(ydot)
         if ydot not in self.seen:
@@ -199,17 +144,8 @@ class Prober:
                 u, arm = released
                 motion = Motion.flight(u, self.model.d, self.model.gravity)
                 bodies = self.bodies if arm is None else (*self.bodies, arm)
-
-                def everything(bodies=bodies, motion=motion):
-                    return LazySweep(self.pieces, motion, bodies, tol=self.tol)
-
-                verdict = self.verdicts.get(ydot)
-                if verdict is None:
-                    flight = everything()
-                else:  # (the braked arm was among the bodies of the verdict)
-                    flight = _KnownAndRest(verdict, LazySweep(self.pieces, motion, self.rest, tol=self.tol)
-                                           if self.rest else None, everything)
-                probe = Probe(ydot, u, flight, motion.v0[0])
+                known = self.verdicts.setdefault(ydot, {})
+                probe = Probe(ydot, u, FlightSweep(self.pieces, motion, bodies, self.tol, known), motion.v0[0])
             self.seen[ydot] = probe
         return self.seen[ydot]
 

@@ -31,6 +31,7 @@ kept in ``tests/clearance_reference.py``.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from functools import cached_property
 
@@ -76,6 +77,15 @@ class Body:
     def geometry(self) -> Polygons:
         """The pieces as padded arrays (edges, normals, offsets), computed once per body."""
         return Polygons.of(self.pieces)
+
+    @cached_property
+    def digest(self) -> str:
+        """A digest of everything a sweep reads of the body (what its clearances are remembered by)."""
+        h = hashlib.sha256(repr((self.name, self.kind, float(self.required), float(self.after))).encode())
+        for p in self.pieces:
+            h.update(np.ascontiguousarray(p, float).tobytes())
+            h.update(b"|")
+        return h.hexdigest()[:32]
 
 
 @dataclass(frozen=True)
@@ -236,6 +246,97 @@ def sweep(pieces, motion: Motion, bodies, tol: float = TOL_M, initial: int = 32,
     return LazySweep(pieces, motion, bodies, tol, initial, max_rounds).report()
 
 
+@dataclass(frozen=True)
+class BodyVerdict:
+    """What is known of one body's clearance along one flight, in the terms of the whole sweep's report.
+
+    ``clear``: its certified distance is at least what it requires (None: not settled yet); ``slack`` its
+    certified slack [m] when known exactly (inf: the body is not there during the flight); ``at_least`` a
+    value the slack cannot be below [m].
+    """
+
+    clear: bool | None
+    slack: float | None = None
+    at_least: float = -np.inf
+
+    def merged(self, other: BodyVerdict | None) -> BodyVerdict:
+        """What this and ``other`` (both true of the same body and flight) say together."""
+        if other is None or self.slack is not None:
+            return self
+        if other.slack is not None:
+            return other
+        return BodyVerdict(self.clear if self.clear is not None else other.clear, None, max(self.at_least, other.at_least))
+
+    def capped(self, cap: float) -> float | None:
+        """``min(slack, cap)`` [m], or None when not known."""
+        if self.slack is not None:
+            return min(self.slack, cap)
+        return cap if self.at_least >= cap else None
+
+
+class FlightSweep:
+    """A flight's clearance to given bodies, with what is known of some of them already (``known``).
+
+    ``known`` (body digest → :class:`BodyVerdict`) is read and written: what a question settles is kept for
+    the next flight that meets the same body (the compiler keeps one per goal and ẏ, and on disk). Every body's
+    search is independent of the others', so a question needs only the bodies not settled for it; the answer
+    is the one :class:`LazySweep` of all of them gives.
+    """
+
+    def __init__(self, pieces, motion: Motion, bodies, tol: float = TOL_M, known: dict | None = None):
+        self.pieces, self.motion, self.bodies, self.tol = pieces, motion, tuple(bodies), tol
+        self.known = {} if known is None else known
+        self.capped: dict[float, float] = {}
+        self._all: LazySweep | None = None
+
+    def _ask(self, bodies) -> LazySweep:
+        """A sweep of these bodies whose verdicts are written back when a question has been asked of it."""
+        return LazySweep(self.pieces, self.motion, bodies, self.tol)
+
+    def _record(self, sweep: LazySweep) -> None:
+        for body, verdict in zip(sweep.bodies, sweep.verdicts()):
+            self.known[body.digest] = verdict.merged(self.known.get(body.digest))
+
+    def clear(self) -> bool:
+        verdicts = [self.known.get(b.digest) for b in self.bodies]
+        if any(v is not None and v.clear is False for v in verdicts):
+            return False
+        unsettled = [b for b, v in zip(self.bodies, verdicts) if v is None or v.clear is None]
+        if not unsettled:
+            return True
+        sweep = self._ask(unsettled)
+        clear = sweep.clear()
+        self._record(sweep)
+        return clear
+
+    def obstacle_slack_capped(self, cap: float) -> float:
+        if cap not in self.capped:
+            best, missing = cap, []
+            for b in self.bodies:
+                if b.kind != "obstacle":
+                    continue
+                v = self.known.get(b.digest)
+                value = None if v is None else v.capped(cap)
+                if value is None:
+                    missing.append(b)
+                else:
+                    best = min(best, value)
+            if missing:
+                sweep = self._ask(missing)
+                best = min(best, sweep.obstacle_slack_capped(cap))
+                self._record(sweep)
+            self.capped[cap] = best
+        return self.capped[cap]
+
+    def report(self) -> ClearanceReport:
+        if self._all is None:
+            self._all = LazySweep(self.pieces, self.motion, self.bodies, self.tol)
+            report = self._all.report()
+            self._record(self._all)
+            return report
+        return self._all.report()
+
+
 class LazySweep:
     """The sweep of one flight, run only as far as the questions asked of it need.
 
@@ -255,18 +356,23 @@ class LazySweep:
         rho = max(float(np.linalg.norm(p, axis=1).max()) for p in pieces)
         T = float(motion.duration)
         self._out: list[BodyClearance | int] = []  # in the order given; the index of a body searched below
+        self._given: list[BodyClearance | int | None] = []  # each body given: None (absent), its clearance, or its index
         searched: list[Body] = []
         starts: list[float] = []
         bodies = tuple(bodies)
+        self.bodies = bodies
         first = [min(max(float(body.after), 0.0), T) for body in bodies]
         broad = _broad_bounds(motion, bodies, first, rho)
         for body, t0, far in zip(bodies, first, broad):
             if t0 >= T:
+                self._given.append(None)
                 continue  # the body appears only after the flight's end
             if far - body.required > FAR_M:
                 self._out.append(BodyClearance(body.name, body.kind, float(body.required), far, float("nan"), float("nan")))
+                self._given.append(self._out[-1])
                 continue
             self._out.append(len(searched))
+            self._given.append(len(searched))
             searched.append(body)
             starts.append(t0)
         self._searched = searched
@@ -306,6 +412,26 @@ class LazySweep:
             if done.any():
                 best = min(best, float((bb.certified() - bb.required)[done].min()))
         return best
+
+    def verdicts(self) -> list[BodyVerdict]:
+        """What is known so far of each body given (in order), as exactly as the whole sweep would say it."""
+        out = []
+        bb = self._bb
+        if bb is not None:
+            done, certified, bound = bb.done(), bb.certified(), bb.bounds()
+        for g in self._given:
+            if g is None:
+                out.append(BodyVerdict(True, np.inf))  # not there during the flight: in no report
+            elif isinstance(g, BodyClearance):
+                out.append(BodyVerdict(g.slack >= 0.0, g.slack))
+            elif done[g]:
+                slack = float(certified[g] - bb.required[g])
+                out.append(BodyVerdict(slack >= 0.0, slack))
+            else:
+                at_least = float(bound[g] - bb.required[g]) - 1e-12  # (the rounding margin of ``advance``)
+                clear = False if bb.best_d[g] < bb.required[g] else (True if at_least >= 0.0 else None)
+                out.append(BodyVerdict(clear, None, at_least))
+        return out
 
     def report(self) -> ClearanceReport:
         """Every body's clearance: the whole sweep."""
@@ -400,6 +526,13 @@ class _BranchAndBound:
         lb = np.full(len(self.bodies), np.inf)
         np.minimum.at(lb, self.c_body, self.c_lb)
         np.minimum.at(lb, self.body, self.plb)
+        return lb
+
+    def bounds(self) -> np.ndarray:
+        """(bodies,) m: a bound each body's final certified distance cannot fall below (bodies set aside included)."""
+        lb = self._bounds()
+        for b, (_, _, _, plb) in self.aside.items():
+            lb[b] = min(lb[b], float(plb.min(initial=np.inf)))
         return lb
 
     def _bound_of(self, b: int) -> float:

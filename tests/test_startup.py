@@ -1,0 +1,60 @@
+"""Commands that start at once: each imports what it uses and nothing else (issue 14, item 4).
+
+Asserted on the modules a fresh process holds after the command has run, not on a time.
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from cell.run import RunOptions, run_job
+from tests.conftest import PAPER_JOB, ROOT
+
+pytestmark = pytest.mark.slow  # a process per command, and a run for the log
+
+HEAVY = ("cvxpy", "dask", "distributed", "pybullet", "matplotlib")
+
+_SNIPPET = """
+import json, sys
+from cell.cli import main
+try:
+    code = main(sys.argv[1:])
+except SystemExit as e:
+    code = e.code
+print(json.dumps({"code": code, "modules": sorted(sys.modules)}), file=sys.__stderr__)
+"""
+
+
+def modules_after(*argv) -> tuple[int, set[str]]:
+    """The exit code of ``cell *argv`` in a fresh interpreter, and every module it imported."""
+    done = subprocess.run([sys.executable, "-c", _SNIPPET, *map(str, argv)], cwd=ROOT, capture_output=True, text=True,
+                          timeout=600)
+    last = json.loads(done.stderr.strip().splitlines()[-1])
+    return last["code"], {m.split(".")[0] for m in last["modules"]}
+
+
+@pytest.fixture(scope="module")
+def log(tmp_path_factory):
+    out = tmp_path_factory.mktemp("startup") / "paper.mcap"
+    run_job(PAPER_JOB, out, RunOptions(images=False))
+    return out
+
+
+@pytest.mark.parametrize("argv", [("--help",), ("validate", "parts/block.yaml"), ("validate", "tasks/sort_three.yaml"),
+                                  ("schema", "part"), ("inspect", "LOG")])
+def test_commands_that_read_files_import_no_solver_simulator_or_plotter(argv, log):
+    argv = [str(log) if a == "LOG" else a for a in argv]
+    code, modules = modules_after(*argv)
+    assert code == 0
+    assert not modules & set(HEAVY), f"cell {' '.join(argv)} imported {sorted(modules & set(HEAVY))}"
+
+
+def test_plan_imports_the_planner_but_no_cvxpy_for_a_monotone_goal():
+    code, modules = modules_after("plan", "--goal", "0", "0.4", "150", "0", "--json")
+    assert code == 0
+    assert {"clarabel", "scipy"} <= modules  # what it does use
+    assert not modules & set(HEAVY), sorted(modules & set(HEAVY))
