@@ -42,6 +42,48 @@ def compile_(job_path: str) -> dict:
             "margin": [g.plan.objective if g.plan is not None else None for g in compiled.goals]}
 
 
+def compile_cached(job_path: str, cache_dir: str) -> dict:
+    """This checkout only: a compile through a compile cache in ``cache_dir`` (filled by an earlier call)."""
+    from cell.blas import one_blas_thread
+    from cell.plan import reset_caches
+    from cell.task import compile_job, load_job
+    from cell.task.compile.cache import CompileCache
+
+    job = load_job(job_path)
+    with one_blas_thread():
+        reset_caches()
+        t = time.perf_counter()
+        compiled = compile_job(job, cache=CompileCache(cache_dir))
+        seconds = time.perf_counter() - t
+    return {"compile_s": seconds, "cached": compiled.cached}
+
+
+def recompile_moved(project: str, cache_dir: str) -> dict:
+    """This checkout only: ``sort_three`` of a copy of the project compiled through an empty cache, then again after
+    pallet_C moved by 1 mm (the other goals keep their plans and sweep their flights against the moved pallet only)."""
+    from pathlib import Path
+
+    from cell.blas import one_blas_thread
+    from cell.plan import reset_caches
+    from cell.task import compile_job, load_job
+    from cell.task.compile.cache import CompileCache
+
+    root = Path(project)
+    layout = root / "layouts" / "paper_cell.yaml"
+    out = {}
+    with one_blas_thread():
+        for step in ("first", "moved"):
+            if step == "moved":
+                layout.write_text(layout.read_text().replace("x_mm: -494.8492, y_mm: 125.1508", "x_mm: -495.8492, y_mm: 125.1508"))
+            job = load_job(root / "tasks" / "sort_three.yaml")
+            reset_caches()
+            t = time.perf_counter()
+            compiled = compile_job(job, cache=CompileCache(cache_dir))
+            out[f"{step}_s"] = time.perf_counter() - t
+            out[f"{step}_cached"] = compiled.cached
+    return out
+
+
 def _cpu() -> float:
     import resource
 
@@ -125,5 +167,6 @@ def import_cvxpy() -> dict:
 
 if __name__ == "__main__":
     what, *args = sys.argv[1:]
-    fn = {"compile": compile_, "plans": plans, "plan_split": plan_split, "import_cvxpy": import_cvxpy}[what]
+    fn = {"compile": compile_, "compile_cached": compile_cached, "recompile_moved": recompile_moved, "plans": plans,
+          "plan_split": plan_split, "import_cvxpy": import_cvxpy}[what]
     print(json.dumps(fn(*args)))

@@ -1,6 +1,6 @@
 """Benchmark the authoring loop (issue 14): the code before the issue and this checkout, side by side.
 
-Run: ``python tools/bench_compile.py [--base ../i14-base] [--repeats 3] [--big-repeats 1] [--no-big]
+Run: ``python tools/bench_compile.py [--base ../i14-base] [--repeats 3] [--big-repeats 1] [--no-big] [--only GROUP...]
 [--kernels] [--agreement]`` (~13 min on a shared 2-core machine with the defaults, ~7 of them the base's 27-block compile;
 ``--no-big`` skips that job).
 
@@ -106,10 +106,12 @@ def worker(checkout: Path, *args) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def wall(checkout: Path, *args, ok=(0, 1)) -> float:
+def wall(checkout: Path, *args, ok=(0, 1), cache_dir: Path | None = None) -> float:
+    """Wall time of ``cell *args`` run by the checkout's console script (its compile cache in ``cache_dir``)."""
+    env = dict(os.environ, **({"CELL_CACHE_DIR": str(cache_dir)} if cache_dir is not None else {}))
     t = time.perf_counter()
     out = subprocess.run([str(checkout / ".venv" / "bin" / "cell"), *map(str, args)], cwd=checkout,
-                         capture_output=True, text=True)
+                         capture_output=True, text=True, env=env)
     seconds = time.perf_counter() - t
     if out.returncode not in ok:
         raise RuntimeError(f"{checkout.name}: cell {' '.join(map(str, args))} exited {out.returncode}:\n{out.stderr[-2000:]}")
@@ -141,20 +143,26 @@ def compare_compiles(old: dict, new: dict) -> str:
             f"max |Δ margin| {dm:.1e}")
 
 
-def row(name: str, old: list[float], new: list[float], target: float, unit: str = "s") -> dict:
+def row(name: str, old: list[float], new: list[float], target: float | None, unit: str = "s") -> dict:
+    """A line of the table: medians, their ratio, the target (None: no target; ``old`` the base's cold row)."""
     o, n = statistics.median(old), statistics.median(new)
     return {"name": name, "old": o, "new": n, "ratio": o / n, "target": target, "unit": unit,
-            "spread": (min(old), max(old), min(new), max(new)), "n": len(old)}
+            "spread": (min(old), max(old), min(new), max(new)), "n": (len(old), len(new))}
 
 
 def show(rows: list[dict]) -> None:
-    print(f"\n{'target':<22}{'base':>10}{'new':>10}{'ratio':>8}{'goal':>7}  holds   (min–max base | new, repeats)")
+    print(f"\n{'target':<28}{'base':>10}{'new':>10}{'ratio':>8}{'goal':>7}  holds   (min–max base | new, repeats)")
     for r in rows:
         scale, unit = (1e3, "ms") if r["unit"] == "ms" else (1.0, "s")
         lo_o, hi_o, lo_n, hi_n = (v * scale for v in r["spread"])
-        print(f"{r['name']:<22}{r['old'] * scale:>7.3g} {unit:<2}{r['new'] * scale:>7.3g} {unit:<2}"
-              f"{r['ratio']:>7.1f}×{r['target']:>6.0f}×  {'yes' if r['ratio'] >= r['target'] else 'NO':<6}"
-              f"  ({lo_o:.3g}–{hi_o:.3g} | {lo_n:.3g}–{hi_n:.3g} {unit}, {r['n']}×)")
+        goal = f"{r['target']:>6.0f}×" if r["target"] else f"{'':>7}"
+        holds = ("yes" if r["ratio"] >= r["target"] else "NO") if r["target"] else "—"
+        print(f"{r['name']:<28}{r['old'] * scale:>7.3g} {unit:<2}{r['new'] * scale:>7.3g} {unit:<2}"
+              f"{r['ratio']:>7.1f}×{goal}  {holds:<6}"
+              f"  ({lo_o:.3g}–{hi_o:.3g} | {lo_n:.3g}–{hi_n:.3g} {unit}, {r['n'][0]}|{r['n'][1]}×)")
+
+
+GROUPS = ("compile", "cache", "big", "run", "warm", "fresh", "validate")
 
 
 def main(argv=None) -> int:
@@ -165,7 +173,10 @@ def main(argv=None) -> int:
     ap.add_argument("--no-big", action="store_true", help="skip the 27-block compile")
     ap.add_argument("--kernels", action="store_true", help="measure the clearance kernel's alternatives")
     ap.add_argument("--agreement", action="store_true", help="compare plans, windows and compiles with the base's record")
+    ap.add_argument("--only", nargs="+", choices=GROUPS, default=GROUPS, metavar="GROUP",
+                    help=f"measure these groups of rows only (of {', '.join(GROUPS)}; default all)")
     args = ap.parse_args(argv)
+    want = set(args.only) - ({"big"} if args.no_big else set())
     base, new = args.base.resolve(), ROOT
     for c in (base, new):
         if not (c / ".venv" / "bin" / "python").exists():
@@ -178,47 +189,70 @@ def main(argv=None) -> int:
     tmp = Path(tempfile.mkdtemp(prefix="bench_compile_"))
     try:
         job = "tasks/sort_three.yaml"
-        o, n = interleaved(machine, args.repeats, lambda: worker(base, "compile", job), lambda: worker(new, "compile", job))
-        rows.append(row("compile sort_three", [r["compile_s"] for r in o], [r["compile_s"] for r in n], 10))
-        rows.append(row("  (its CPU time)", [r["cpu_s"] for r in o], [r["cpu_s"] for r in n], 10))
-        print(f"compile sort_three: {compare_compiles(o[0], n[0])}; imports before it "
-              f"{statistics.median(r['import_s'] for r in o):.2f} | {statistics.median(r['import_s'] for r in n):.2f} s", flush=True)
-        if not args.no_big:
+        runs = tmp / "runs"  # the compile cache of the new checkout's commands
+        if want & {"compile", "cache"}:
+            o, n = interleaved(machine, args.repeats, lambda: worker(base, "compile", job), lambda: worker(new, "compile", job))
+            rows.append(row("compile sort_three (cold)", [r["compile_s"] for r in o], [r["compile_s"] for r in n], 10))
+            rows.append(row("  (its CPU time)", [r["cpu_s"] for r in o], [r["cpu_s"] for r in n], None))
+            base_cold = [r["compile_s"] for r in o]
+            print(f"compile sort_three: {compare_compiles(o[0], n[0])}; imports before it "
+                  f"{statistics.median(r['import_s'] for r in o):.2f} | {statistics.median(r['import_s'] for r in n):.2f} s", flush=True)
+        if "cache" in want:
+            cache = tmp / "cache"
+            worker(new, "compile_cached", job, cache)  # fills it
+            warm = [worker(new, "compile_cached", job, cache) for _ in range(args.repeats)]
+            assert all(r["cached"] for r in warm)
+            rows.append(row("  cache warm (unchanged)", base_cold, [r["compile_s"] for r in warm], None, "ms"))
+            moved = []
+            for i in range(args.repeats):
+                shutil.copytree(ROOT, tmp / f"project{i}", ignore=shutil.ignore_patterns(".venv", ".git", ".cell-cache", "*.mcap"))
+                moved.append(worker(new, "recompile_moved", tmp / f"project{i}", tmp / f"cache{i}"))
+            assert not any(r["moved_cached"] for r in moved)
+            rows.append(row("  pallet_C moved 1 mm", base_cold, [r["moved_s"] for r in moved], None))
+        if "big" in want:
             from bench_run import floor_cell, write_project
 
             big = write_project(tmp / "sort_27", 27, floor_cell(27))
             o, n = interleaved(machine, args.big_repeats, lambda: worker(base, "compile", big), lambda: worker(new, "compile", big))
-            rows.append(row("compile 27 blocks", [r["compile_s"] for r in o], [r["compile_s"] for r in n], 10))
-            rows.append(row("  (its CPU time)", [r["cpu_s"] for r in o], [r["cpu_s"] for r in n], 10))
+            rows.append(row("compile 27 blocks (cold)", [r["compile_s"] for r in o], [r["compile_s"] for r in n], 10))
+            rows.append(row("  (its CPU time)", [r["cpu_s"] for r in o], [r["cpu_s"] for r in n], None))
             print(f"compile 27 blocks: {compare_compiles(o[0], n[0])}", flush=True)
-        o, n = interleaved(machine, args.repeats, lambda: wall(base, "run", job, "-o", tmp / "old.mcap", "--force"),
-                           lambda: wall(new, "run", job, "-o", tmp / "new.mcap", "--force"))
-        rows.append(row("cell run sort_three", o, n, 2))
-        goals = ROOT / "tests" / "data" / "base_agreement.json"
-        o, n = interleaved(machine, args.repeats, lambda: worker(base, "plans", goals, 5), lambda: worker(new, "plans", goals, 5))
-        dobj = max(abs(a - b) for x, y in zip(o, n) for a, b in zip(x["objective"], y["objective"]))
-        rows.append(row("warm plan (median)", [statistics.median(r["seconds"]) for r in o],
-                        [statistics.median(r["seconds"]) for r in n], 3, "ms"))
-        per_goal = [statistics.median(x["seconds"][i] for x in o) / statistics.median(y["seconds"][i] for y in n)
-                    for i in range(len(o[0]["seconds"]))]
-        print(f"warm plan: {len(per_goal)} goals (each: the fastest of 5 warm calls; median over goals; median over "
-              f"{args.repeats} processes each), largest objective difference {dobj:.1e}; per goal old/new "
-              f"{min(per_goal):.1f}–{max(per_goal):.1f}×", flush=True)
-        plan_args = ("plan", "--goal", "0", "0.4", "150", "0", "--json")
-        o, n = interleaved(machine, max(args.repeats, 5), lambda: wall(base, *plan_args), lambda: wall(new, *plan_args))
-        rows.append(row("cell plan (fresh)", o, n, 3))
-        o, n = interleaved(machine, args.repeats, lambda: worker(base, "plan_split"), lambda: worker(new, "plan_split"))
-        o, n = ({k: statistics.median(r[k] for r in rs) for k in ("import_s", "load_s", "plan_s", "output_s", "warm_plan_s")}
-                for rs in (o, n))
-        cv = [worker(c, "import_cvxpy")["import_s"] for c in (base, new)]
-        print("cell plan, where a fresh process spends its time (median; interpreter start-up not included):")
-        for label, split, cvx in (("base", o, cv[0]), ("new ", n, cv[1])):
-            print(f"  {label}: imports {split['import_s']:.2f} s (cvxpy alone {cvx:.2f} s), loading the cell {split['load_s']:.2f} s, "
-                  f"first plan {split['plan_s']:.3f} s (warm {split['warm_plan_s']:.3f} s: the rest of the first is "
-                  f"building programs), JSON {split['output_s'] * 1e3:.0f} ms")
-        o, n = interleaved(machine, args.repeats, lambda: wall(base, "validate", "parts/block.yaml"),
-                           lambda: wall(new, "validate", "parts/block.yaml"))
-        rows.append(row("cell validate", o, n, 5))
+        if "run" in want:
+            o, n = interleaved(machine, args.repeats, lambda: wall(base, "run", job, "-o", tmp / "old.mcap", "--force"),
+                               lambda: wall(new, "run", job, "-o", tmp / "new.mcap", "--force", "--no-cache", cache_dir=runs))
+            rows.append(row("cell run sort_three (cold)", o, n, 2))
+            wall(new, "run", job, "-o", tmp / "new.mcap", "--force", cache_dir=runs)  # fills the cache
+            warm = [wall(new, "run", job, "-o", tmp / "new.mcap", "--force", cache_dir=runs) for _ in range(args.repeats)]
+            rows.append(row("  compile cache warm", o, warm, None))
+        if "warm" in want:
+            goals = ROOT / "tests" / "data" / "base_agreement.json"
+            o, n = interleaved(machine, args.repeats, lambda: worker(base, "plans", goals, 5), lambda: worker(new, "plans", goals, 5))
+            dobj = max(abs(a - b) for x, y in zip(o, n) for a, b in zip(x["objective"], y["objective"]))
+            rows.append(row("warm plan (median)", [statistics.median(r["seconds"]) for r in o],
+                            [statistics.median(r["seconds"]) for r in n], 3, "ms"))
+            per_goal = [statistics.median(x["seconds"][i] for x in o) / statistics.median(y["seconds"][i] for y in n)
+                        for i in range(len(o[0]["seconds"]))]
+            print(f"warm plan: {len(per_goal)} goals (each: the fastest of 5 warm calls; median over goals; median over "
+                  f"{args.repeats} processes each), largest objective difference {dobj:.1e}; per goal old/new "
+                  f"{min(per_goal):.1f}–{max(per_goal):.1f}×", flush=True)
+        if "fresh" in want:
+            plan_args = ("plan", "--goal", "0", "0.4", "150", "0", "--json")
+            o, n = interleaved(machine, max(args.repeats, 5), lambda: wall(base, *plan_args),
+                               lambda: wall(new, *plan_args, cache_dir=runs))
+            rows.append(row("cell plan (fresh)", o, n, 3))
+            o, n = interleaved(machine, args.repeats, lambda: worker(base, "plan_split"), lambda: worker(new, "plan_split"))
+            o, n = ({k: statistics.median(r[k] for r in rs) for k in ("import_s", "load_s", "plan_s", "output_s", "warm_plan_s")}
+                    for rs in (o, n))
+            cv = [worker(c, "import_cvxpy")["import_s"] for c in (base, new)]
+            print("cell plan, where a fresh process spends its time (median; interpreter start-up not included):")
+            for label, split, cvx in (("base", o, cv[0]), ("new ", n, cv[1])):
+                print(f"  {label}: imports {split['import_s']:.2f} s (cvxpy alone {cvx:.2f} s), loading the cell {split['load_s']:.2f} s, "
+                      f"first plan {split['plan_s']:.3f} s (warm {split['warm_plan_s']:.3f} s: the rest of the first is "
+                      f"building programs), JSON {split['output_s'] * 1e3:.0f} ms")
+        if "validate" in want:
+            o, n = interleaved(machine, max(args.repeats, 5), lambda: wall(base, "validate", "parts/block.yaml"),
+                               lambda: wall(new, "validate", "parts/block.yaml", cache_dir=runs))
+            rows.append(row("cell validate", o, n, 5))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     show(rows)

@@ -104,7 +104,33 @@ class _Pattern:
         self.indices, self.indptr = csc.indices.copy(), csc.indptr.copy()
         self.cones = [clarabel.ZeroConeT(self.n_zero), clarabel.NonnegativeConeT(r - self.n_zero)]
         self.P = sparse.csc_matrix((self.n_var, self.n_var))
+        self._templates(shapes, fixed_groups)
         self.solver, self.tie_break = None, None  # Clarabel's setup of this shape, reused (data updates)
+
+
+    def _templates(self, shapes, fixed_groups) -> None:
+        """The values of A and b in the order the rows were laid out above, every number a solve does not change
+        filled in; where each segment's own numbers go (``values`` offsets, ``b`` offsets, the β_end slot)."""
+        n_seg, n_fixed = len(shapes), len(fixed_groups)
+        values = [np.ones(2 * n_seg), np.tile([-1.0, 1.0], 6), np.ones(6), np.ones(n_fixed)]
+        b = [np.zeros(2 * n_seg), np.zeros(6), np.zeros(6), np.zeros(n_fixed)]
+        v, w = sum(len(a) for a in values), 2 * n_seg + 12
+        self.b_fixed = slice(w, w + n_fixed)
+        self.b_end = [2 * i + 1 for i in range(n_seg)]
+        self.v_seg, self.b_seg = [], []
+        w += n_fixed
+        for k, groups in shapes:
+            R = len(groups)
+            block = np.zeros((k, R, 3))
+            block[..., 2] = 1.0  # the margin's coefficient
+            values += [block.ravel(), block.ravel(), -np.ones(k + 1)]
+            b += [np.zeros(2 * k * R + k + 1)]
+            self.v_seg.append(v)
+            self.b_seg.append(w)
+            v += 2 * k * R * 3 + k + 1
+            w += 2 * k * R + k + 1
+        self.values0, self.b0 = np.concatenate(values), np.concatenate(b)
+        self.b_cap = slice(2 * n_seg + 6, 2 * n_seg + 12)
 
 
 @lru_cache(maxsize=32)
@@ -136,23 +162,25 @@ def solve_lp(segments, fixed_values: np.ndarray, fixed_groups: tuple[int, ...], 
     """
     shapes = tuple((int(sw.shape[0] - 1), tuple(int(g) for g in groups)) for groups, _, _, _, _, sw in segments)
     pat = _pattern(shapes, tuple(fixed_groups))
-    values = [np.tile([1.0, 1.0], len(segments))]  # zero cone
-    b = [np.ravel([[0.0, be] for _, _, _, be, _, _ in segments])]
-    values.append(np.tile([-1.0, 1.0], 6))
-    values.append(np.ones(6))
-    values.append(np.ones(len(fixed_groups)))
-    b += [np.zeros(6), np.full(6, cap), np.asarray(fixed_values, float)]
-    for groups, ca, cb, _, const, sw in segments:
+    values, b = pat.values0.copy(), pat.b0.copy()
+    b[pat.b_cap] = cap
+    b[pat.b_fixed] = fixed_values
+    for i, (groups, ca, cb, beta_end, const, sw) in enumerate(segments):
+        k, R = sw.shape[0] - 1, len(groups)
+        b[pat.b_end[i]] = beta_end
+        v, n = pat.v_seg[i], k * R * 3
         # left end: Ca(β_{j+1} − β_j) + (Cb + SW_j) β_j + const_j − m ≥ 0  →  A = [Ca − Cb − SW_j, −Ca, +1]
-        left = np.stack([np.broadcast_to(ca - cb, sw[:-1].shape) - sw[:-1], np.broadcast_to(-ca, sw[:-1].shape),
-                         np.ones_like(sw[:-1])], axis=-1)
+        left = values[v:v + n].reshape(k, R, 3)
+        left[..., 0] = (ca - cb) - sw[:-1]
+        left[..., 1] = -ca
         # right end: Ca(β_{j+1} − β_j) + (Cb + SW_{j+1}) β_{j+1} + const_{j+1} − m ≥ 0  →  A = [Ca, −Ca − Cb − SW_{j+1}, +1]
-        right = np.stack([np.broadcast_to(ca, sw[1:].shape), np.broadcast_to(-ca - cb, sw[1:].shape) - sw[1:],
-                          np.ones_like(sw[1:])], axis=-1)
-        values += [left.ravel(), right.ravel(), -np.ones(sw.shape[0])]
-        b += [const[:-1].ravel(), const[1:].ravel(), np.zeros(sw.shape[0])]
-    data = np.concatenate(values)[pat.perm]
-    b = np.concatenate(b)
+        right = values[v + n:v + 2 * n].reshape(k, R, 3)
+        right[..., 0] = ca
+        right[..., 1] = (-ca - cb) - sw[1:]
+        w = pat.b_seg[i]
+        b[w:w + k * R] = const[:-1].ravel()
+        b[w + k * R:w + 2 * k * R] = const[1:].ravel()
+    data = values[pat.perm]
     if pat.solver is None:  # the first solve of this shape sets Clarabel up; later ones only swap the numbers
         A = sparse.csc_matrix((data, pat.indices, pat.indptr), shape=(pat.n_con, pat.n_var))
         q = np.zeros(pat.n_var)

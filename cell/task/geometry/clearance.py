@@ -78,6 +78,14 @@ class Body:
         """The pieces as padded arrays (edges, normals, offsets), computed once per body."""
         return Polygons.of(self.pieces)
 
+    def padded(self, vertices: int) -> tuple[np.ndarray, ...]:
+        """The fields of :attr:`geometry`, each piece padded to ``vertices`` vertices (remembered per count)."""
+        memo = self.__dict__.setdefault("_padded", {})
+        if vertices not in memo:
+            g = self.geometry
+            memo[vertices] = g.padded(vertices, g.count).fields()
+        return memo[vertices]
+
     @cached_property
     def digest(self) -> str:
         """A digest of everything a sweep reads of the body (what its clearances are remembered by)."""
@@ -542,12 +550,13 @@ class _BranchAndBound:
     def _set_aside(self, threshold: np.ndarray) -> None:
         if not self.lo.size:
             return
-        live = np.unique(self.body)
-        reached = live[self._bounds()[live] >= threshold[live]]
-        if not reached.size:
+        reached = np.zeros(len(self.bodies), bool)
+        reached[self.body] = True
+        reached &= self._bounds() >= threshold
+        if not reached.any():
             return
-        leave = np.isin(self.body, reached)
-        for b in reached:
+        leave = reached[self.body]
+        for b in np.flatnonzero(reached):
             mine = self.body == b
             self.aside[int(b)] = (self.lo[mine], self.hi[mine], self.up[mine], self.plb[mine])
         keep = ~leave
@@ -582,7 +591,10 @@ class _BranchAndBound:
         owners = body[seg]
         self.rounds[owners] += 1
         smallest = np.minimum.reduceat(d, seg)
-        first = seg + np.array([int(np.argmax(d[a:b] == m)) for a, b, m in zip(seg, np.r_[seg[1:], d.size], smallest)])
+        # the first interval of each body that attains its smallest (segments are contiguous and in order)
+        which = np.repeat(np.arange(seg.size), np.diff(np.r_[seg, d.size]))
+        at_min = np.flatnonzero(d == smallest[which])
+        first = at_min[np.r_[True, which[at_min][1:] != which[at_min][:-1]]]
         better = smallest < self.best_d[owners]
         self.best_d[owners[better]] = smallest[better]
         self.best_t[owners[better]] = 0.5 * (lo[first[better]] + hi[first[better]])
@@ -625,8 +637,8 @@ class _Pieces:
     def __init__(self, bodies):
         geoms = [b.geometry for b in bodies]
         m = max(g.vertices for g in geoms)
-        flat = [g.padded(m, g.count) for g in geoms]  # more vertices (repeats), never more pieces
-        self.poly = Polygons(*(np.concatenate([a for a in f])[:, None, :] for f in zip(*(g.fields() for g in flat))))
+        flat = [b.padded(m) for b in bodies]  # more vertices (repeats), never more pieces
+        self.poly = Polygons(*(np.concatenate(f)[:, None, :] for f in zip(*flat)))
         self.count = np.array([g.count for g in geoms])
         self.first = np.concatenate([[0], np.cumsum(self.count)[:-1]])
         x, y = self.poly.x[:, 0], self.poly.y[:, 0]
