@@ -53,6 +53,11 @@ def test_commands_that_read_files_import_no_solver_simulator_or_plotter(argv, lo
     assert not modules & set(HEAVY), f"cell {' '.join(argv)} imported {sorted(modules & set(HEAVY))}"
 
 
+def test_help_imports_no_numpy():
+    code, modules = modules_after("--help")
+    assert code == 0 and not modules & {"numpy", "pydantic", "yaml"}, sorted(modules & {"numpy", "pydantic", "yaml"})
+
+
 def test_plan_imports_the_planner_but_no_cvxpy_for_a_monotone_goal():
     code, modules = modules_after("plan", "--goal", "0", "0.4", "150", "0", "--json")
     assert code == 0

@@ -5,8 +5,6 @@ from __future__ import annotations
 import json
 import sys
 
-import numpy as np
-
 from ..limits import MAX_STARTS
 from .common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, add_cell_arguments, at_most, finite_float, load_cell, seed
 
@@ -34,6 +32,8 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from ..plan import ConvexOptions, NLPOptions, SQPOptions, plan_convex, plan_sqp, ydot_windows
     from ..plan.output import format_summary, format_windows, plan_to_dict, windows_to_dict
 

@@ -15,8 +15,6 @@ import warnings
 from collections import defaultdict
 from pathlib import Path
 
-import numpy as np
-
 from ..limits import MAX_NUMBER, MAX_REPORT_PANELS
 from .common import EXIT_OK, read_log
 
@@ -43,6 +41,7 @@ SCENE_TOPICS = ("/scene/cell", "/scene/flights", "/scene")  # /scene: logs writt
 
 def collect(path) -> dict:
     """What the figures need, read from the log; LogError for messages that are not what `cell run` writes."""
+    import numpy as np
     from ..log.read import LogError, LogMessage, check_log, checked, iter_log
 
     check_log(path, started=True)
@@ -90,6 +89,8 @@ def collect(path) -> dict:
 
 def _scene(msg, boxes: list, flights: dict) -> None:
     """The cell's boxes and the true flights of a foxglove.SceneUpdate (every number finite)."""
+    import numpy as np
+
     for e in msg.entities:
         if e.id.startswith(("pallet/", "obstacle/", "conveyor/")):
             for c in e.cubes:
@@ -106,6 +107,7 @@ def _scene(msg, boxes: list, flights: dict) -> None:
 
 
 def _cube_outline(c) -> np.ndarray:
+    import numpy as np
     from ..model import frames
 
     R = frames.matrix_from_quaternion([c.pose.orientation.x, c.pose.orientation.y, c.pose.orientation.z, c.pose.orientation.w])
@@ -116,6 +118,7 @@ def _cube_outline(c) -> np.ndarray:
 
 
 def figures(data: dict, out: Path) -> list[Path]:
+    import numpy as np
     import matplotlib
 
     matplotlib.use("Agg")
@@ -210,6 +213,8 @@ def run(args) -> int:
 
 def publish(data: dict, out: Path) -> list[Path]:
     """Draw the figures in a temporary folder beside ``out``, then move them in: never a half-drawn set in ``out``."""
+    import numpy as np
+
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))

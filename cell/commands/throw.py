@@ -7,8 +7,6 @@ import json
 import math
 import time
 
-import numpy as np
-
 from ..limits import MAX_TRIALS
 from .common import EXIT_FAILED, EXIT_OK, add_cell_arguments, at_most, finite_float, load_cell, seed
 
@@ -38,6 +36,8 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
+    import numpy as np
+
     from ..learn import LearnOptions, TargetTolerance, learn
     from ..plan import plan
     from ..run.sim_thrower import SimThrower
