@@ -33,15 +33,18 @@ processes of a shared machine disturb less than the wall time.
 coal and python-fcl are measured when installed: ``pip install -e ".[kernels]"``); ``--agreement`` the
 largest differences of plans, windows and compiles from the base's record (``tools/agreement.py``).
 
-Measured 2026-12-17 (``--repeats 3 --kernels --agreement``; both cores 99 % busy, 48 % of it other engineers'
-processes; base 45e6b1d, new 2c2fb4f)
+Measured 2026-12-17 19:11–19:31 UTC (defaults: ``--repeats 3 --big-repeats 1``; both cores 100 % busy, 73 % of it other
+engineers' processes, load average 4.0–8.4; base 45e6b1d, new e5d01da)
 ------------------------------------------------------------------------------------------------------------
-compile sort_three 11.6 → 3.63 s (3.2×; CPU 11.8 → 3.6 s), compile 27 blocks 201 → 84.6 s (2.4×), cell run
-19.6 → 8.88 s (2.2×), warm plan 76.6 → 46.7 ms (1.6×), fresh cell plan 1.96 → 2.05 s (1.0×: 1.2 s of it
-imports, 0.75 s cvxpy alone; the first plan 0.14 → 0.05 s), cell validate 2.55 → 2.4 s (1.1×). Every compile
-identical to the base's (ẏ, windows, targets; margins to 3e-15). What is left: in a compile the ẏ probes
-(flight inverse ~1.5 ms, certified sweep ~3 ms each) and Clarabel's own iterations; in a warm plan Clarabel's
-solve (35 %), not cvxpy any more; in a fresh ``cell plan`` the imports (issue 14 item 4).
+compile sort_three, cold 26.9 → 4.85 s (5.5×; CPU 14.7 → 2.4 s, 6.1×); from the cache, unchanged 32.9 ms; after
+pallet_C moved 1 mm 4.12 s; compile 27 blocks 486 → 66.8 s (7.3×; CPU 261 → 34.9 s, 7.5×); cell run 40.2 → 17.0 s
+(2.4×; 13.0 s with a warm compile cache); warm plan 150 → 88.9 ms (1.7×, per goal 0.9–2.2×); fresh cell plan
+4.22 → 3.22 s (1.3×); cell validate 3.35 → 2.25 s (1.5×). Every compile identical to the base's (ẏ, windows,
+targets; margins to 3e-15), plan objectives to 7e-16. What is left: in a compile the ẏ probes (the certified
+sweep's rounds, the flight inverse and its bounded scalar searches) and Clarabel's own iterations, none of them
+above a fifth of the time; in a warm plan Clarabel's solve (~35 %) and the SQP polish (~30 %); in a fresh
+``cell plan`` and ``cell validate`` the imports of trimesh (which imports scipy.spatial, scipy.optimize and
+scipy.ndimage eagerly) and pydantic, and the mesh's loading.
 """
 
 from __future__ import annotations
