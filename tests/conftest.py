@@ -118,6 +118,17 @@ def paper_trial(paper_cell, paper_plan):
     return paper_plan, record
 
 
+@pytest.fixture(scope="session", autouse=True)
+def session_compile_cache(tmp_path_factory):
+    """A compile cache for what module and session fixtures compile (set up before them, unlike the one below), so
+    that no fixture reads or writes the repository's ``.cell-cache/``: a run served from entries an earlier session
+    left there would differ from a fresh one in the last bits (see :mod:`cell.task.compile.cache`)."""
+    patch = pytest.MonkeyPatch()
+    patch.setenv("CELL_CACHE_DIR", str(tmp_path_factory.mktemp("cell-cache-session")))
+    yield
+    patch.undo()
+
+
 @pytest.fixture(autouse=True)
 def own_compile_cache(tmp_path_factory, monkeypatch):
     """Every test compiles through a compile cache of its own, empty at its start (``cell compile`` and ``cell run``
