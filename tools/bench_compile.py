@@ -45,6 +45,10 @@ sweep's rounds, the flight inverse and its bounded scalar searches) and Clarabel
 above a fifth of the time; in a warm plan Clarabel's solve (~35 %) and the SQP polish (~30 %); in a fresh
 ``cell plan`` and ``cell validate`` the imports of trimesh (which imports scipy.spatial, scipy.optimize and
 scipy.ndimage eagerly) and pydantic, and the mesh's loading.
+A second run at 19:48 (``--only compile warm fresh validate``; load 3.0–4.2, 67 % others; new 25c2aaf): compile
+sort_three 23.4 → 5.46 s (4.3×), warm plan 91.8 → 42.6 ms (2.2×, per goal 1.2–3.1×), cell plan 3.16 → 3.10 s
+(1.0×; by hand just after, 3 each: 3.3–3.5 → 2.4–2.55 s, 1.4×), cell validate 3.88 → 1.96 s (2.0×). On this
+machine the ratios move by ±30 % from run to run with the other engineers' load.
 """
 
 from __future__ import annotations
