@@ -16,7 +16,8 @@ swept again on its own, and its clearance is certified.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -26,26 +27,33 @@ from cell.plan import YdotWindows, ydot_windows
 from cell.plan.convex import ConvexOptions, best_motion
 
 from ..geometry.braked_arm import BrakedArm
-from ..geometry.clearance import ClearanceReport, Motion, sweep
+from ..geometry.clearance import ClearanceReport, FlightSweep, Motion
 
 ARM = "arm"
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class Probe:
     """One ẏ tried: the release the planner would use (None: the arm cannot), its flight's clearance.
 
-    ``vx`` is the horizontal velocity [m/s] (constant in flight), NaN without a release.
+    ``vx`` is the horizontal velocity [m/s] (constant in flight), NaN without a release. The flight's sweep
+    (``flight``) runs only as far as what is asked of the probe needs (:class:`LazySweep`): whether it is
+    clear (``ok``) settles most bodies in a round or two; its clearance report, in full, only when asked.
     """
 
     ydot: float
     u: np.ndarray | None
-    clearance: ClearanceReport | None
+    flight: FlightSweep | None = field(default=None, repr=False)
     vx: float = np.nan
 
-    @property
+    @cached_property
     def ok(self) -> bool:
-        return self.u is not None and self.clearance is not None and self.clearance.clear
+        return self.u is not None and self.flight is not None and self.flight.clear()
+
+    @property
+    def clearance(self) -> ClearanceReport | None:
+        """The flight's certified clearance to every body (None without a release)."""
+        return None if self.flight is None else self.flight.report()
 
     @property
     def slack(self) -> float:
@@ -55,6 +63,10 @@ class Probe:
     def obstacle_slack(self) -> float:
         """Slack from the obstacles only: what the ``clear`` rule maximises (the target needs only no contact)."""
         return -np.inf if self.clearance is None else self.clearance.obstacle_slack
+
+    def obstacle_slack_capped(self, cap: float) -> float:
+        """``min(obstacle_slack, cap)`` [m], without refining what lies beyond ``cap``."""
+        return -np.inf if self.flight is None else self.flight.obstacle_slack_capped(cap)
 
     @property
     def descent(self) -> float:
@@ -85,15 +97,25 @@ class GoalWindows:
 
 
 class Prober:
-    """Sweeps the flight to (x, y, φ, ẏ) of one part against fixed bodies; remembers what it tried."""
+    """Sweeps the flight to (x, y, φ, ẏ) of one part against fixed bodies; remembers what it tried.
+
+    ``releases`` (ẏ → (release u, the arm braked after it) or None: the arm cannot) holds what does not
+    depend on the bodies, ``verdicts`` (ẏ → body digest → :class:`~cell.task.geometry.clearance.BodyVerdict`)
+    what the flights' sweeps found of each body, at this prober's tolerance. The compiler hands every prober of
+    one goal the same dicts (and keeps them on disk), so that each release is found once and each body is swept
+    once for each flight: the solving pass sweeps only the parts placed since the scoring pass.
+    """
 
     def __init__(self, model: ThrowModel, pieces, bodies, x: float, y: float, phi: float, tol: float = 2e-4,
-                 options: ConvexOptions = ConvexOptions(), arm: BrakedArm | None = None):
+                 options: ConvexOptions = ConvexOptions(), arm: BrakedArm | None = None, releases: dict | None = None,
+                 verdicts: dict | None = None):
         self.model, self.pieces, self.bodies = model, tuple(pieces), tuple(bodies)
         self.arm = arm  # the arm after each release, swept with the fixed bodies (None: not counted)
         self.goal = (float(x), float(y), float(phi))
         self.tol, self.options = tol, options
         self.seen: dict[float, Probe] = {}
+        self.releases = {} if releases is None else releases
+        self.verdicts = {} if verdicts is None else verdicts
 
     def release(self, ydot: float) -> np.ndarray | None:
         """The release the planner would use for ẏ (the best margin if several reach the goal), or None."""
@@ -113,11 +135,17 @@ class Prober:
     def __call__(self, ydot: float) -> Probe:
         ydot = float(ydot)
         if ydot not in self.seen:
-            u = self.release(ydot)
+            if ydot not in self.releases:
+                u = self.release(ydot)
+                self.releases[ydot] = None if u is None else (u, None if self.arm is None else self.arm.body(u))
+            released = self.releases[ydot]
             probe = Probe(ydot, None, None)
-            if u is not None:
+            if released is not None:
+                u, arm = released
                 motion = Motion.flight(u, self.model.d, self.model.gravity)
-                probe = Probe(ydot, u, sweep(self.pieces, motion, self.bodies_for(u), tol=self.tol), motion.v0[0])
+                bodies = self.bodies if arm is None else (*self.bodies, arm)
+                known = self.verdicts.setdefault(ydot, {})
+                probe = Probe(ydot, u, FlightSweep(self.pieces, motion, bodies, self.tol, known), motion.v0[0])
             self.seen[ydot] = probe
         return self.seen[ydot]
 
