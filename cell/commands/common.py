@@ -58,19 +58,28 @@ def _shown(text: str) -> str:
     return repr(text) if len(text) <= 40 else repr(text[:30]) + f"... ({len(text)} characters)"
 
 
+def add_strict(p: argparse.ArgumentParser) -> None:
+    """--strict: a warning about a file (a value valid but implausible for its cell) is an error (exit 2)."""
+    p.add_argument("--strict", action="store_true",
+                   help="treat warnings about the files (values valid but implausible for the cell) as errors")
+
+
 def add_cell_arguments(p: argparse.ArgumentParser) -> None:
     """--cell, --part, --pose: which workcell and part (defaults: the paper's)."""
     p.add_argument("--cell", metavar="FILE", help="layout YAML (default: layouts/paper_cell.yaml)")
     p.add_argument("--part", metavar="FILE", help="part YAML (default: parts/block.yaml)")
     p.add_argument("--pose", metavar="NAME", help="resting pose of the part on the arm (default: its first)")
+    add_strict(p)
 
 
 def load_cell(args):
     """(layout spec, part spec, ThrowModel) from --cell/--part/--pose; raises CellInputError."""
     from ..task import DEFAULT_LAYOUT, DEFAULT_PART, load_layout, load_part, throw_model
+    from ..task.files.plausibility import warn_part_on_arm
 
     layout = load_layout(args.cell or DEFAULT_LAYOUT)
     part = load_part(args.part or DEFAULT_PART)
+    warn_part_on_arm(layout, part)
     return layout, part, throw_model(layout, part, args.pose)
 
 

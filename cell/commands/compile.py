@@ -5,13 +5,14 @@ from __future__ import annotations
 import json
 import sys
 
-from .common import EXIT_FAILED, EXIT_OK
+from .common import EXIT_FAILED, EXIT_OK, add_strict
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("compile", help="compile a job into throw goals (nests, ẏ windows, plans, clearances)")
     p.add_argument("job", metavar="JOB", help="the job file, e.g. tasks/sort_three.yaml")
     p.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians)")
+    add_strict(p)
     p.set_defaults(run=run)
 
 

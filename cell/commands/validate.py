@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from .common import EXIT_BAD_INPUT, EXIT_OK, FILE_KINDS
+from .common import EXIT_BAD_INPUT, EXIT_OK, FILE_KINDS, add_strict
 
 
 def add_parser(sub) -> None:
@@ -12,6 +12,7 @@ def add_parser(sub) -> None:
     p.add_argument("files", nargs="+", metavar="FILE", help="YAML files: parts/*.yaml, layouts/*.yaml, tasks/*.yaml")
     p.add_argument("--kind", choices=FILE_KINDS,
                    help="the kind of every file (default: told by its folder, else by its keys)")
+    add_strict(p)
     p.set_defaults(run=run)
 
 

@@ -24,6 +24,7 @@ from ..files.errors import CellInputError, capped, did_you_mean, message, referr
 from ..files.load import load_part
 from ..files.marked_yaml import Marks
 from ..files.paths import resolve_reference
+from ..files.plausibility import warn_part_on_arm
 from ..files.read import PathLike, load_file
 from ..files.schema_job import JobFile, SortRule
 from ..files.specs import LayoutSpec, PartSpec
@@ -138,6 +139,8 @@ def load_job(path: PathLike) -> JobSpec:
         parts[part.name] = part
     if layout is None or len(parts) < len(data.parts):
         raise fail()
+    for i, part in enumerate(parts.values()):  # the part on this arm and plant: warnings (errors with --strict)
+        warn_part_on_arm(layout, part, (source, marks.at(("parts", i)), ("parts", i)))
 
     scene = build_scene(layout)
     _check_feed(data, parts, errors)

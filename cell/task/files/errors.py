@@ -38,6 +38,18 @@ class CellInputError(Exception):
         return "\n".join(self.errors)
 
 
+class CellWarning(UserWarning):
+    """A value that is valid but implausible for the cell it is in (a part the arm cannot hold, a tolerance that
+    accepts anything): one line ``file:line:col: field: warning: why``. ``--strict`` makes it an error (exit 2)."""
+
+
+def warn(source: str, mark: Mark | None, path: FieldPath, what: str) -> None:
+    """Warn (:class:`CellWarning`) about the value at ``path``; with ``--strict`` this raises it."""
+    import warnings
+
+    warnings.warn(CellWarning(message(source, mark, path, f"warning: {what}")), stacklevel=2)
+
+
 def capped(source: str, lines: Sequence[str], limit: int = MAX_ERRORS) -> list[str]:
     """The first ``limit`` problem lines of a file, and one line counting the rest."""
     if len(lines) <= limit:

@@ -13,9 +13,9 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, Strict, model_validator
 
-from cell.limits import MAX_NUMBER, MIN_NUMBER
+from cell.limits import MAX_LENGTH_MM, MAX_NUMBER, MIN_NUMBER
 
 from .axes import perpendicular_to
 
@@ -54,9 +54,27 @@ def raise_all(errors: list[FieldError | None]) -> None:
 
 
 class FileModel(BaseModel):
-    """Base of every file model: immutable, unknown keys rejected, finite numbers."""
+    """Base of every file model: immutable, unknown keys rejected, finite numbers, lengths that fit a workcell.
+
+    Every key whose name ends in ``_mm`` is a length (the house's units-in-names
+    rule), and no length in a cell exceeds :data:`~cell.limits.MAX_LENGTH_MM`.
+    """
 
     model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+    @model_validator(mode="after")
+    def _lengths_fit_a_cell(self):
+        errors = []
+        for name, value in self:
+            if not name.endswith("_mm"):
+                continue
+            items = [((name,), value)] if not isinstance(value, tuple) else [((name, i), v) for i, v in enumerate(value)]
+            for path, x in items:
+                if isinstance(x, float) and abs(x) > MAX_LENGTH_MM:
+                    errors.append(FieldError(path, f"out of range: lengths in a workcell are at most {MAX_LENGTH_MM:.0f} mm "
+                                                   f"(100 m) in magnitude (got {_e(x)})"))
+        raise_all(errors)
+        return self
 
 
 def in_range(x: float) -> float:

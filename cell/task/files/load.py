@@ -24,6 +24,7 @@ from .marked_yaml import FieldPath
 from .mesh import mesh_from_file, shape_mesh
 from .nominal import arm_model
 from .paths import resolve_reference
+from .plausibility import marker_problems, warn_layout
 from .read import PathLike, load_file
 from .schema import LayoutFile, PartFile
 from .schema_ranges import DEFAULT_RANGES, Range, RangesFile
@@ -71,7 +72,11 @@ def load_part(path: PathLike | None = None) -> PartSpec:
             errors.append(message(source, marks.at(here), here, f"{e} (down {pose.down}, outward {pose.outward})"))
     if errors:
         raise CellInputError(errors)
-    return PartSpec(part, Path(path), mesh, MappingProxyType(resting), marks)
+    spec = PartSpec(part, Path(path), mesh, MappingProxyType(resting), marks)
+    problems = marker_problems(spec)  # markers the camera could not measure the part by
+    if problems:
+        raise CellInputError(problems)
+    return spec
 
 
 # --------------------------------------------------------------------------- layouts
@@ -96,6 +101,7 @@ def read_layout(path: PathLike | None = None) -> LayoutSpec:
     spec = LayoutSpec(loaded.data, Path(path), loaded.marks)
     _within_counts(spec)  # before the geometry checks, which look at every nest and every pair of bodies
     arm_model(spec)  # the model's own invariants, reported now rather than at planning time
+    warn_layout(spec)  # valid but implausible values: warnings (errors with --strict)
     return spec
 
 
@@ -152,6 +158,8 @@ def load_ranges(path: PathLike | None = None) -> tuple[Range, ...]:
     """The ranges a sweep draws from: the defaults, changed by ``path`` (None: the defaults)."""
     if path is None:
         return DEFAULT_RANGES
-    table = load_file(path, RangesFile).data.ranges
-    return tuple(r if getattr(table, r.name) is None else Range(r.name, getattr(table, r.name).low, getattr(table, r.name).high, r.doc)
+    loaded = load_file(path, RangesFile)
+    table = loaded.data.ranges
+    return tuple(r if getattr(table, r.name) is None else
+                 Range(r.name, getattr(table, r.name).low, getattr(table, r.name).high, r.doc, loaded.source, loaded.marks)
                  for r in DEFAULT_RANGES)

@@ -1,9 +1,14 @@
 """The part's mesh, in the part frame P and in metres: read from a mesh file, or generated from a shape.
 
 The mesh (trimesh) is what mass properties, the resting geometry and the
-plant use. A mesh file is checked before trimesh parses it (size, declared
-faces, text encoding) and after (triangles, finite vertices, thickness, a
-closed volume); a generated shape (box, H, T) is extruded from its outline.
+plant use. A mesh file is checked before trimesh parses it (size; the faces
+and vertices it holds, read from its header — a PLY's however long, a binary
+STL's against the file's size — or counted line by line; text encoding) and
+after (triangles, finite vertices, thickness, a closed volume, one connected
+body: two disjoint cubes are not one rigid part); a generated shape (box, H, T)
+is extruded from its outline. trimesh runs as a protected stretch
+(:func:`cell.signals.protected`): it catches ``BaseException`` in places, and
+would swallow a Ctrl-C.
 The H and T outlines lie in the part's x–z plane and are extruded along y,
 centred on the bounding box (see :mod:`.schema_shapes`).
 """
@@ -17,7 +22,8 @@ from pathlib import Path
 import numpy as np
 import trimesh
 
-from cell.limits import MAX_MESH_BYTES, MAX_MESH_FACES, MAX_NUMBER, MESH_FORMATS, MIN_MESH_EXTENT_M
+from cell.limits import MAX_MESH_BYTES, MAX_MESH_FACES, MAX_MESH_VERTICES, MAX_NUMBER, MESH_FORMATS, MIN_MESH_EXTENT_M
+from cell.signals import protected
 
 from .errors import CellInputError, clip, message
 from .marked_yaml import Marks
@@ -50,9 +56,15 @@ def mesh_from_file(source: str, ref: MeshRef, marks: Marks) -> tuple[trimesh.Tri
         raw = read_bytes(shown, MAX_MESH_BYTES, "mesh file")
     except CellInputError as e:
         return fail(f"mesh {str(e)}")
-    faces = _faces_declared(raw, kind)
+    try:
+        faces, vertices = declared_counts(raw, kind)
+    except ValueError as e:
+        return fail(f"mesh {shown!r} {e}")
     if faces > MAX_MESH_FACES:
         return fail(f"mesh {shown!r} has {faces} faces (at most {MAX_MESH_FACES}, the limit for cell files; simplify it)")
+    if vertices > MAX_MESH_VERTICES:
+        return fail(f"mesh {shown!r} has {vertices} vertices (at most {MAX_MESH_VERTICES}, the limit for cell files; "
+                    f"simplify it)")
     if kind in ("obj", "off"):  # text formats: say so here rather than let trimesh guess an encoding
         try:
             raw.decode("utf-8")
@@ -60,10 +72,16 @@ def mesh_from_file(source: str, ref: MeshRef, marks: Marks) -> tuple[trimesh.Tri
             line = raw.count(b"\n", 0, e.start) + 1
             return fail(f"mesh {shown!r} is not UTF-8 text (byte {raw[e.start]:#04x} on line {line})")
     try:
-        with np.errstate(all="ignore"):
+        with protected(), np.errstate(all="ignore"):
             mesh = trimesh.load_mesh(io.BytesIO(raw), file_type=kind, process=True)
     except Exception as e:  # trimesh raises many kinds (ValueError, KeyError, IndexError, ...) for bad files
         return fail(f"cannot load mesh {shown!r} ({type(e).__name__}: {clip(str(e))})")
+    with protected():
+        return _checked(mesh, ref, shown, fail)
+
+
+def _checked(mesh, ref: MeshRef, shown: str, fail):
+    """The loaded mesh in m, or the error line: triangles, finite, thick enough, closed, one body."""
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         return fail(f"mesh {shown!r} has no triangles")
     if len(mesh.faces) > MAX_MESH_FACES:
@@ -81,23 +99,75 @@ def mesh_from_file(source: str, ref: MeshRef, marks: Marks) -> tuple[trimesh.Tri
         closed = mesh.is_volume and np.isfinite(mesh.volume) and mesh.volume > 0
     if not closed:
         return fail(f"mesh {shown!r} is not a closed volume (expected watertight, consistently wound, positive volume)")
+    bodies = mesh.body_count
+    if bodies > 1:
+        return fail(f"mesh {shown!r} is {bodies} separate bodies, not one (a part is one rigid, connected body: join "
+                    f"them, or make each a part of its own)")
     return mesh, None
 
 
-def _faces_declared(raw: bytes, kind: str) -> int:
-    """A cheap count of the faces a mesh file holds (or says it holds), read before trimesh parses it."""
+def declared_counts(raw: bytes, kind: str) -> tuple[int, int]:
+    """(faces, vertices) a mesh file holds or says it holds, read before trimesh parses it; ValueError (a phrase
+    after the mesh's name) for a header that cannot be right.
+
+    OBJ: its ``f`` and ``v`` lines, counted. STL: a binary one's count, which must fit the file's size
+    (84 + 50 bytes a triangle), else ASCII text with ``endfacet`` per triangle. PLY: the ``element face`` and
+    ``element vertex`` lines of its header, however long the header is. OFF: the counts line after ``OFF``.
+    """
     if kind == "obj":
-        return raw.count(b"\nf ") + raw.count(b"\nf\t") + raw.startswith(b"f ")
+        def lines(tag: bytes) -> int:
+            return raw.count(b"\n" + tag + b" ") + raw.count(b"\n" + tag + b"\t") + raw.startswith(tag + b" ")
+
+        return lines(b"f"), lines(b"v")
     if kind == "stl":
-        if len(raw) >= 84 and len(raw) == 84 + 50 * int.from_bytes(raw[80:84], "little"):
-            return int.from_bytes(raw[80:84], "little")  # binary: the header's count fits the size
-        return raw.count(b"facet")
-    header = raw[:4096].decode("latin-1").split()
-    if kind == "ply":  # "element face N" in the header
-        counts = [header[i + 2] for i in range(len(header) - 2) if header[i] == "element" and header[i + 1] == "face"]
-    else:  # off: "OFF nv nf ne"
-        counts = header[2:3] if header[:1] == ["OFF"] else header[1:2]
-    return max((int(c) for c in counts if c.isdigit()), default=0)
+        return _stl_counts(raw)
+    if kind == "ply":
+        return _ply_counts(raw)
+    return _off_counts(raw)
+
+
+def _stl_counts(raw: bytes) -> tuple[int, int]:
+    if len(raw) >= 84:
+        n = int.from_bytes(raw[80:84], "little")
+        if len(raw) == 84 + 50 * n:  # binary: the header's count fits the size
+            return n, 3 * n
+    text = raw.lstrip()[:5].lower() == b"solid" and b"\0" not in raw[:1024]
+    if not text:
+        if len(raw) < 84:
+            raise ValueError(f"is not an STL: {len(raw)} bytes, fewer than a binary STL's 84-byte header, and not text")
+        n = int.from_bytes(raw[80:84], "little")
+        raise ValueError(f"is a binary STL whose header says {n} triangles (84 + 50 × {n} = {84 + 50 * n} bytes), but "
+                         f"the file has {len(raw)} bytes: it is cut short or not an STL")
+    n = raw.count(b"endfacet")
+    return n, 3 * n
+
+
+def _ply_counts(raw: bytes) -> tuple[int, int]:
+    end = raw.find(b"end_header")
+    if not raw.startswith(b"ply") or end < 0:
+        raise ValueError("is not a PLY file (it must start with 'ply' and have an 'end_header' line)")
+    counts = {"face": 0, "vertex": 0}
+    for line in raw[:end].decode("latin-1").splitlines():
+        words = line.split()
+        if len(words) == 3 and words[0] == "element" and words[1] in counts:
+            if not words[2].isdigit():
+                raise ValueError(f"declares {words[2][:20]!r} {words[1]}s (not a count)")
+            counts[words[1]] = max(counts[words[1]], int(words[2]))
+    return counts["face"], counts["vertex"]
+
+
+def _off_counts(raw: bytes) -> tuple[int, int]:
+    words: list[str] = []
+    for line in raw[:1 << 16].decode("latin-1").splitlines():  # the counts come first, after comments
+        words += line.split("#", 1)[0].split()
+        if len(words) >= 4:
+            break
+    if words[:1] == ["OFF"]:
+        words = words[1:]
+    elif words and words[0].startswith("OFF"):  # "OFF" glued to the counts
+        words[0] = words[0][3:]
+    counts = [int(w) for w in words[:2] if w.isdigit()]
+    return (counts[1], counts[0]) if len(counts) == 2 else (0, 0)
 
 
 def letter_outline(letter: HShape | TShape) -> np.ndarray:

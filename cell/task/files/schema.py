@@ -12,17 +12,20 @@ simulated plant), jobs in :mod:`.schema_job`, a sweep's ranges in
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 from pydantic import BaseModel, Field, field_validator, model_validator
 from pydantic.json_schema import models_json_schema
+
+from cell.limits import MAX_GRAVITY_MPS2, MAX_TIP_SPEED_MPS, MIN_GRAVITY_MPS2
 
 from .axes import Axis
 from .fields import (FieldError, FileModel, Name, Number, Positive, Text, exactly_one, format_number as _num, perpendicular,
                      raise_all, unique_names)
 from .schema_cell import Conveyor, Fixture, Landing, Obstacle, Pallet
 from .schema_job import JobFile
-from .schema_plant import Plant
+from .schema_plant import Plant, trial_steps_problem
 from .schema_ranges import RangesFile
 from .schema_shapes import HShape, TShape
 
@@ -224,6 +227,13 @@ class Arm(FileModel):
                 f"must be <= {_num(half - self.pivot_offset_mm)}, the plate's outer end from the pivot "
                 f"(got {_num(self.thrower_plate.radius_max_mm)})",
             ))
+        tip = self.theta_dot_max_deg_s * math.pi / 180 * self.thrower_plate.radius_max_mm / 1000
+        if tip > MAX_TIP_SPEED_MPS:
+            errors.append(FieldError(
+                ("theta_dot_max_deg_s",),
+                f"the part would leave the arm at up to {tip:.3g} m/s at radius_max_mm (at most {MAX_TIP_SPEED_MPS:g} "
+                f"m/s: the planner searches every release speed the arm can reach, see docs/input_limits.md)",
+            ))
         raise_all(errors)
         return self
 
@@ -235,7 +245,8 @@ class LayoutFile(FileModel):
     """A layout file (``layouts/*.yaml``): the workcell, starting with its arm."""
 
     name: Name = Field(description="Name of the layout.")
-    gravity_mps2: Number = Field(default=9.81, gt=0, description="Gravitational acceleration [m/s²].")
+    gravity_mps2: Number = Field(default=9.81, ge=MIN_GRAVITY_MPS2, le=MAX_GRAVITY_MPS2,
+                                 description=f"Gravitational acceleration [m/s²], {MIN_GRAVITY_MPS2:g} to {MAX_GRAVITY_MPS2:g}.")
     arm: Arm = Field(description="The one-joint throwing arm.")
     plant: Plant = Field(
         default_factory=Plant,
@@ -251,6 +262,13 @@ class LayoutFile(FileModel):
         "target) or physics (the plant's contacts, with the landing section's friction and restitution).",
     )
     landing: Landing = Field(default_factory=Landing, description="Catching: contact properties and when a part counts as placed.")
+
+    @model_validator(mode="after")
+    def _trials_within_the_limit(self) -> LayoutFile:
+        problem = trial_steps_problem(self.plant, self.landing.settle_ms if self.capture == "physics" else None)
+        if problem is not None:
+            raise FieldError(*problem)
+        return self
 
 
 # Every file kind, by the name `cell schema` exports it under.

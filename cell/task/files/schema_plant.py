@@ -6,9 +6,12 @@ planners never do. Every default is a deliberate, non-zero mismatch.
 
 from __future__ import annotations
 
+import math
 from typing import Annotated
 
 from pydantic import Field, Strict, model_validator
+
+from cell.limits import IDEAL_LANDING_S, LONGEST_FLIGHT_S, LONGEST_MOTION_S, MAX_SOLVER_ITERATIONS, MAX_TRIAL_STEPS
 
 from .fields import FieldError, FileModel, Number, format_number as _num
 
@@ -87,6 +90,13 @@ class PlantCamera(FileModel):
     )
     outlier_mm: Number = Field(default=20.0, gt=0, description="How far an outlier lies from the true marker [mm], in a random direction.")
 
+    @model_validator(mode="after")
+    def _window_in_order(self) -> PlantCamera:
+        if self.window_end_ms is not None and self.window_end_ms <= self.window_start_ms:
+            raise FieldError(("window_end_ms",), f"must be > window_start_ms ({_num(self.window_start_ms)}): the camera "
+                                                 f"would see no frame (got {_num(self.window_end_ms)})")
+        return self
+
 
 class Plant(FileModel):
     """The simulated plant: integrator settings and how the world differs from the nominal model."""
@@ -95,7 +105,8 @@ class Plant(FileModel):
         default=0.5, gt=0, le=0.5,
         description="Integrator step [ms], at most 0.5 (at 1/240 s the part sinks into the 2 mm stopper and thin walls tunnel).",
     )
-    solver_iterations: Annotated[int, Strict(), Field(ge=1)] = Field(default=50, description="Contact solver iterations per step.")
+    solver_iterations: Annotated[int, Strict(), Field(ge=1, le=MAX_SOLVER_ITERATIONS)] = Field(
+        default=50, description=f"Contact solver iterations per step (at most {MAX_SOLVER_ITERATIONS}).")
     settle_ms: Number = Field(default=50.0, ge=0, description="Time the part rests on the held arm before the motion [ms].")
     tracking: PlantTracking = Field(default_factory=PlantTracking, description="The joint's PD compensator.")
     joint_friction: PlantFriction = Field(default_factory=PlantFriction, description="The joint's true friction.")
@@ -114,3 +125,39 @@ class Plant(FileModel):
                 f"the frame period must be a whole number of time steps ({_num(self.time_step_ms)} ms; got {_num(self.camera.rate_hz)} Hz)",
             )
         return self
+
+
+def _default(model, key: str) -> float:
+    return float(model.model_fields[key].default)
+
+
+def trial_steps_problem(plant: Plant, landing_settle_ms: float | None) -> tuple[tuple, str] | None:
+    """(field path in the layout, message) when the longest trial takes more than MAX_TRIAL_STEPS plant steps, else None.
+
+    A trial is simulated step by step, its record allocated up front: settling, the motion (at most
+    LONGEST_MOTION_S), then after the release the flight (at most LONGEST_FLIGHT_S) or the camera's window if
+    longer, and for the production throw the landing (``landing_settle_ms``; None: an ideal capture's short look).
+    The message names the key that moved furthest from its default toward a longer trial.
+    """
+    after_learning = max(LONGEST_FLIGHT_S, (plant.camera.window_end_ms or 0.0) / 1e3)
+    landing = IDEAL_LANDING_S if landing_settle_ms is None else landing_settle_ms / 1e3
+    fixed = LONGEST_MOTION_S + max(after_learning, LONGEST_FLIGHT_S + landing)
+    longest = plant.settle_ms / 1e3 + fixed
+    dt = plant.time_step_ms / 1e3
+    steps = math.ceil(longest / dt)
+    if steps <= MAX_TRIAL_STEPS:
+        return None
+    # the key that moved furthest from its default toward a longer trial: a duration (how many times its default)
+    # or the time step (how many times finer than its default)
+    moved = {("plant", "settle_ms"): plant.settle_ms / _default(Plant, "settle_ms"),
+             ("plant", "camera", "window_end_ms"): after_learning / LONGEST_FLIGHT_S,
+             ("plant", "time_step_ms"): _default(Plant, "time_step_ms") / plant.time_step_ms}
+    if landing_settle_ms is not None:
+        from .schema_cell import Landing
+
+        moved[("landing", "settle_ms")] = landing_settle_ms / _default(Landing, "settle_ms")
+    blamed = max(moved, key=moved.get)
+    parts = [f"{_num(plant.settle_ms)} ms settling", f"up to {_num(LONGEST_MOTION_S)} s of motion",
+             f"up to {_num(max(after_learning, LONGEST_FLIGHT_S + landing))} s after the release"]
+    return blamed, (f"a trial would take up to {steps:,} plant steps ({', '.join(parts)}, at {_num(plant.time_step_ms)} ms "
+                    f"a step); at most {MAX_TRIAL_STEPS:,} (see docs/input_limits.md)")

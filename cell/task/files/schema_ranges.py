@@ -43,8 +43,8 @@ the liner's friction is below 0.76 (against 0.8 stated), a threshold
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Optional
+from dataclasses import dataclass, field
+from typing import Any, Optional
 
 from pydantic import Field, create_model, model_validator
 
@@ -59,6 +59,8 @@ class Range:
     low: float
     high: float
     doc: str = ""
+    source: str = field(default="", compare=False)  # the ranges file that set it ("": the default range)
+    marks: Any = field(default=None, compare=False, repr=False)  # that file's marks (for file:line:col)
 
     def at(self, u: float) -> float:
         """The value at the unit-interval coordinate ``u``."""
