@@ -134,7 +134,7 @@ class World:
 
     # ------------------------------------------------------------------ lifecycle
     def close(self) -> None:
-        if self.client is not None:
+        if getattr(self, "client", None) is not None:  # None, or never made (a signal inside __init__)
             try:
                 self.client.disconnect()
             except pybullet.error:
