@@ -1,8 +1,15 @@
 """The command line. Thin by design: ``main()`` parses, a command module works.
 
 Exit codes: 0 success; 1 the job ran but failed (a goal out of reach, a throw
-that missed); 2 bad input, as one line ``file:line:col: field: what is
-wrong``; 3 an internal error (a bug), one line unless CELL_DEBUG is set.
+that missed), or the machine refused a write (a full disk: the output says how
+far it got); 2 bad input, as one line ``file:line:col: field: what is wrong``;
+3 an internal error (a bug), one line unless CELL_DEBUG is set; 130 interrupted
+(Ctrl-C or SIGTERM, see :mod:`cell.signals`; the process's entry is
+:mod:`cell.__main__`, which takes the signals over before anything is imported).
+
+Whatever is printed reaches the terminal: characters its encoding lacks are
+written in ASCII (``φ`` as ``phi``, ``°`` as ``deg``), control characters from
+files are escaped.
 """
 
 from __future__ import annotations
@@ -14,7 +21,8 @@ import sys
 import warnings
 
 from .commands import compile, inspect, plan, report, run, schema, sweep, throw, validate
-from .commands.common import EXIT_BAD_INPUT, EXIT_INTERNAL, EXIT_INTERRUPTED
+from .commands.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_INTERRUPTED
+from .terminal import printable, use_what_the_terminal_encodes
 
 COMMANDS = (plan, throw, validate, schema, compile, run, inspect, report, sweep)
 
@@ -39,54 +47,110 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _one_line_warning(message, category, filename, lineno, file=None, line=None) -> None:
-    """A warning as one line on stderr (Python's default adds the source line)."""
-    print(f"cell: warning: {category.__name__}: {message} ({os.path.basename(filename)}:{lineno})", file=sys.stderr)
+    """A warning as one line on stderr (Python's default adds the source line); a cell file's warning as it is."""
+    from .task.files.errors import CellWarning
+
+    if issubclass(category, CellWarning):
+        _error_lines(str(message))
+    else:
+        _error_lines(f"cell: warning: {category.__name__}: {message} ({os.path.basename(filename)}:{lineno})")
 
 
 def main(argv: list[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
+    use_what_the_terminal_encodes()
     for i, arg in enumerate(argv, 1):  # only an in-process caller can pass one; no file name holds it
         if "\0" in arg:
             print(f"cell: error: argument {i} holds a NUL character", file=sys.stderr)
             return EXIT_BAD_INPUT
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as done:  # --help, or a bad argument (its line is printed)
+        code = done.code if isinstance(done.code, int) else EXIT_BAD_INPUT
+        return _output_written(code)
     from .blas import one_blas_thread
 
     with warnings.catch_warnings(), one_blas_thread():
         warnings.showwarning = _one_line_warning
-        return _run(args)
+        if getattr(args, "strict", False):
+            from .task.files.errors import CellWarning
+
+            warnings.simplefilter("error", CellWarning)
+        code = _run(args)
+    return _output_written(code)
 
 
 def _run(args) -> int:
-    from .task.files.errors import CellInputError
+    from .output_files import OutputExistsError, write_failure
+    from .signals import received, signal_name
+    from .task.files.errors import CellInputError, CellWarning
 
     try:
         return args.run(args)
-    except CellInputError as err:
-        print(str(err), file=sys.stderr)
+    except (CellInputError, CellWarning, OutputExistsError) as err:
+        _error_lines(str(err))
         return EXIT_BAD_INPUT
     except KeyboardInterrupt:
-        print("cell: interrupted", file=sys.stderr)
+        _error_lines(f"cell: interrupted ({signal_name(received())})")
         return EXIT_INTERRUPTED
     except BrokenPipeError:  # `cell ... | head`: the reader left; not an error of ours
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 0
-    except OSError as err:  # a file the user named that cannot be made or written (a bad path, a full disk)
+    except OSError as err:  # a file that cannot be made or written (a bad path, a full disk)
+        if write_failure(err) and err.filename is None:  # print() to a full disk or /dev/full
+            return _stdout_failed(err, EXIT_FAILED)
         if err.filename is None:
             return _internal(err)
-        print(f"{err.filename}: {err.strerror or err}", file=sys.stderr)
-        return EXIT_BAD_INPUT
+        _error_lines(f"{err.filename}: {err.strerror or err}")
+        return EXIT_FAILED if write_failure(err) else EXIT_BAD_INPUT  # the machine refused it, or a bad name
     except Exception as err:  # a bug, not bad input: still one line, unless asked for more
+        if received():  # what a signal left behind (a worker it ended, a connection it cut): an interrupt
+            _error_lines(f"cell: interrupted ({signal_name(received())})")
+            return EXIT_INTERRUPTED
         return _internal(err)
+
+
+def _error_lines(text: str) -> None:
+    """Lines on stderr, each escaped (a file's control characters never reach the terminal)."""
+    try:
+        print("\n".join(printable(line) for line in text.split("\n")), file=sys.stderr, flush=True)
+    except (OSError, ValueError):  # stderr itself is gone: the exit code says it
+        pass
+
+
+def _output_written(code: int) -> int:
+    """``code``, once stdout reached its file; a write the machine refused (a full disk, /dev/full): one line, exit 1."""
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except OSError as err:
+        return _stdout_failed(err, code if code in (EXIT_BAD_INPUT, EXIT_INTERRUPTED) else max(code, EXIT_FAILED))
+    return code
+
+
+def _stdout_failed(err: OSError, code: int) -> int:
+    """stdout's file refused a write: one line on stderr, the rest of stdout to /dev/null (so exit says no more)."""
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        sys.stdout.flush()
+    except (OSError, ValueError):
+        pass
+    _error_lines(f"cell: cannot write to standard output ({err.strerror or err}): the output is cut short")
+    return code
 
 
 def _internal(err: Exception) -> int:
     if os.environ.get("CELL_DEBUG"):
         raise err
     text = " ".join(str(err).split())  # one line, whatever the exception's message holds
-    print(f"cell: internal error: {type(err).__name__}: {text} (set CELL_DEBUG=1 for the traceback)", file=sys.stderr)
+    _error_lines(f"cell: internal error: {type(err).__name__}: {text} (set CELL_DEBUG=1 for the traceback)")
     return EXIT_INTERNAL
 
 
-if __name__ == "__main__":
-    sys.exit(main())
+if __name__ == "__main__":  # `python -m cell.cli`: as `python -m cell` (which takes the signals over sooner)
+    from .signals import done, install
+
+    install()
+    done(exit_code := main())
+    sys.exit(exit_code)

@@ -14,7 +14,7 @@ import pytest
 
 CELL = Path(__file__).resolve().parents[1] / "cell"
 
-UTILITIES = {"cell.limits", "cell.blas", "cell.json_numbers"}  # leaves: they import nothing of cell
+UTILITIES = {"cell.limits", "cell.blas", "cell.json_numbers", "cell.signals", "cell.output_files", "cell.terminal"}  # leaves: they import nothing of cell
 TASK = {"cell.task.files", "cell.task.geometry", "cell.task.compile", "cell.task"}
 
 # unit → the units it may import (besides itself). A unit is a top-level package of cell, one of cell.task's three

@@ -1,9 +1,15 @@
-"""`cell inspect RUN.mcap`: what a run's log holds — topics, counts, time span — and the outcome per part."""
+"""`cell inspect RUN.mcap`: what a run's log holds — topics, counts, time span — and the outcome per part.
+
+A log may come from anywhere: every text it holds (topic and schema names, metadata, part names) is printed
+with its control characters escaped, and a number read from its metadata is used only if it is finite.
+"""
 
 from __future__ import annotations
 
-import json
+import math
 
+from ..limits import MAX_NUMBER
+from ..terminal import printable, printable_json
 from .common import EXIT_OK, read_log
 
 
@@ -55,22 +61,23 @@ def summarise(path) -> dict:
 def _wall_time(meta: dict) -> float | None:
     """The run's wall time from the ``timing`` metadata (None for a run that did not finish)."""
     try:
-        return float(meta["timing"]["total_s"])
+        value = float(meta["timing"]["total_s"])
     except (KeyError, TypeError, ValueError):
         return None
+    return value if math.isfinite(value) and 0 <= value <= MAX_NUMBER else None  # a foreign log's "nan" is no time
 
 
 def run(args) -> int:
     info = read_log(summarise, args.log)
     if args.json:
-        print(json.dumps(info, allow_nan=False, ensure_ascii=False))
+        print(printable_json(info, allow_nan=False))
         return EXIT_OK
     run_meta = info["run"]
     lines = [f"{info['log']}: job {run_meta.get('job', '?')}, seed {run_meta.get('seed', '?')}, capture {run_meta.get('capture', '?')}; "
              f"{info['messages']} messages over {info['time_span_s'][1] - info['time_span_s'][0]:.3f} s of simulated time",
              f"{'topic':<18} {'schema':<26} {'count':>7} {'first [s]':>10} {'last [s]':>10}"]
     for name, t in sorted(info["topics"].items()):
-        lines.append(f"{name:<18} {t['schema']:<26} {t['count']:>7} {t['first_s']:>10.3f} {t['last_s']:>10.3f}")
+        lines.append(f"{printable(name):<18} {printable(t['schema']):<26} {t['count']:>7} {t['first_s']:>10.3f} {t['last_s']:>10.3f}")
     lines.append(f"attachments: {', '.join(info['attachments']) or 'none'}")
     for p in info["parts"]:
         err = p.get("final_error")
@@ -82,5 +89,5 @@ def run(args) -> int:
     else:
         took = "" if info["wall_time_s"] is None else f" in {info['wall_time_s']:.1f} s"
         lines.append(f"run {'succeeded' if info['success'] else 'FAILED'}{took}")
-    print("\n".join(lines))
+    print("\n".join(printable(line) for line in lines))  # a foreign log's text never drives the terminal
     return EXIT_OK
