@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import errno
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -85,3 +87,101 @@ def test_sigterm_finishes_the_log(tmp_path):
     assert proc.returncode in (0, 130), err
     assert is_finished(out) and read_summary(out) is not None
     assert sum(1 for _ in iter_log(out)) > 0
+
+
+# --------------------------------------------------------------------------- a disk that fills up
+
+
+class _FullAfter:
+    """``os.write`` of a disk with ``room`` bytes left: writes what fits, then ENOSPC (as a real full disk does)."""
+
+    def __init__(self, room: int):
+        self.room, self.real = room, os.write
+
+    def __call__(self, fd, data):
+        if self.room <= 0:
+            raise OSError(errno.ENOSPC, "No space left on device")
+        n = self.real(fd, bytes(data[:self.room]))
+        self.room -= n
+        return n
+
+
+def test_a_full_disk_cuts_the_log_at_its_last_whole_record(tmp_path, monkeypatch):
+    """The first refused write raises LogWriteError (once), later ones are dropped, close says where it is cut,
+    and the file reads back every message flushed before the disk filled."""
+    from cell.log import LogWriteError
+    from cell.log import writer
+
+    path = tmp_path / "full.mcap"
+    log = McapLog(path, flush_interval_s=3600)
+    for i in range(20):
+        log.write_json("/arm/state", "cell.ArmState", {"i": i}, i)
+    log.flush()
+    size = path.stat().st_size
+    monkeypatch.setattr(writer.os, "write", _FullAfter(room=100))  # the next chunk does not fit
+    for i in range(20, 40):
+        log.write_json("/arm/state", "cell.ArmState", {"i": i}, i)
+    with pytest.raises(LogWriteError, match="No space left on device") as raised:
+        log.flush()
+    assert raised.value.filename == str(path) and f"cut at {size} bytes" in str(raised.value)
+    log.write_json("/arm/state", "cell.ArmState", {"i": 99}, 99)  # dropped, not raised again
+    log.close()
+    assert log.failure is not None and f"cut at {size} bytes" in log.failure
+    assert path.stat().st_size == size  # the half-written chunk is gone
+    assert not is_finished(path) and [m.message["i"] for m in iter_log(path)] == list(range(20))
+
+
+def test_the_flusher_thread_never_raises_a_refused_write(tmp_path, monkeypatch):
+    """What the background flush meets is raised by the run's next write (no 'Exception in thread mcap-flush')."""
+    from cell.log import LogWriteError
+    from cell.log import writer
+
+    log = McapLog(tmp_path / "bg.mcap", flush_interval_s=3600)
+    log.write_json("/arm/state", "cell.ArmState", {"i": 0}, 0)
+    monkeypatch.setattr(writer.os, "write", _FullAfter(room=0))
+    assert log._flush_if_due() is False  # the flusher's own turn: recorded, not raised
+    with pytest.raises(LogWriteError):
+        log.write_json("/arm/state", "cell.ArmState", {"i": 1}, 1)
+    log.close()
+
+
+def test_a_log_whose_header_cannot_be_written_leaves_no_file(tmp_path, monkeypatch):
+    from cell.log import LogWriteError
+    from cell.log import writer
+
+    monkeypatch.setattr(writer.os, "write", _FullAfter(room=0))
+    with pytest.raises(LogWriteError, match="nothing was logged"):
+        McapLog(tmp_path / "none.mcap")
+    assert not (tmp_path / "none.mcap").exists()
+
+
+def test_the_runs_own_next_write_flushes_once_the_interval_is_over(tmp_path, monkeypatch):
+    """However late the flusher thread is scheduled, a message waits at most one interval (plus the run's next write)."""
+    from cell.log import writer
+
+    path = tmp_path / "due.mcap"
+    log = McapLog(path, flush_interval_s=3600)  # the flusher thread sleeps through the test
+    log.write_json("/arm/state", "cell.ArmState", {"i": 0}, 0)
+    assert list(iter_log(path)) == []
+    later = time.monotonic() + 3601.0
+    monkeypatch.setattr(writer.time, "monotonic", lambda: later)  # the interval is over
+    log.write_json("/arm/state", "cell.ArmState", {"i": 1}, 1)  # this write flushes both
+    assert [m.message["i"] for m in iter_log(path)] == [0, 1]
+    log.close()
+
+
+def test_two_writers_never_share_a_file(tmp_path):
+    """Created exclusively: a second writer is refused, with --force too while the first is writing; never replaces it."""
+    path = tmp_path / "one.mcap"
+    first = McapLog(path)
+    with pytest.raises(LogExistsError, match="exists"):
+        McapLog(path)
+    with pytest.raises(LogExistsError, match="another command is writing"):
+        McapLog(path, force=True)
+    first.write_json("/arm/state", "cell.ArmState", {"i": 0}, 0)
+    first.close()
+    assert [m.message for m in iter_log(path)] == [{"i": 0}]
+    for device in ("/dev/null", "/dev/full"):  # --force replaces a regular file only, never a device
+        with pytest.raises(LogExistsError, match="not a regular file"):
+            McapLog(device, force=True)
+        assert Path(device).exists()

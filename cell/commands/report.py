@@ -8,7 +8,7 @@
 
 from __future__ import annotations
 
-import os
+import errno
 import shutil
 import tempfile
 import warnings
@@ -18,6 +18,8 @@ from pathlib import Path
 import numpy as np
 
 from ..limits import MAX_NUMBER, MAX_REPORT_PANELS
+from ..output_files import publish as publish_file
+from ..signals import finishing
 from .common import EXIT_OK, read_log
 
 
@@ -203,28 +205,37 @@ def run(args) -> int:
     if existing and not args.force:
         raise CellInputError(f"{out}: already holds {', '.join(existing)} (use --force to overwrite)")
     data = read_log(collect, args.log)
-    for path in publish(data, out):
+    with finishing():  # a signal while drawing removes the staging folder
+        written = publish(data, out, force=args.force)
+    for path in written:
         print(path)
     return EXIT_OK
 
 
-def publish(data: dict, out: Path) -> list[Path]:
-    """Draw the figures in a temporary folder beside ``out``, then move them in: never a half-drawn set in ``out``."""
+def publish(data: dict, out: Path, force: bool = False) -> list[Path]:
+    """Draw the figures in a temporary folder beside ``out``, then move them in: never a half-drawn set in ``out``,
+    and never over figures another report put there meanwhile (unless ``force``)."""
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         staging = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
     except OSError as e:
         raise OSError(e.errno, e.strerror, str(out)) from None
     try:
-        with warnings.catch_warnings():  # empty legends, log axes without positive data: cosmetic
-            warnings.simplefilter("ignore")
-            with np.errstate(all="ignore"):
-                drawn = figures(data, staging)
-        if not out.exists():
-            staging.rename(out)  # one step: the folder appears with every figure in it
+        try:
+            with warnings.catch_warnings():  # empty legends, log axes without positive data: cosmetic
+                warnings.simplefilter("ignore")
+                with np.errstate(all="ignore"):
+                    drawn = figures(data, staging)
+        except OSError as e:  # a full disk while saving: nothing reaches ``out``
+            raise OSError(e.errno, f"cannot draw the figures ({e.strerror or e}); nothing was written", str(out)) from None
+        try:
+            staging.rename(out)  # one step: the folder appears with every figure in it (it replaces only an empty one)
             return [out / p.name for p in drawn]
-        for p in drawn:
-            os.replace(p, out / p.name)
+        except OSError as e:
+            if e.errno not in (errno.ENOTEMPTY, errno.EEXIST):
+                raise OSError(e.errno, e.strerror, str(out)) from None
+        for p in drawn:  # into a folder that holds other files: each figure without replacing (unless --force)
+            publish_file(p, out / p.name, force=force, what="figure")
         return [out / p.name for p in drawn]
     finally:
         shutil.rmtree(staging, ignore_errors=True)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from .common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, seed
+from .common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, add_strict, seed
 
 
 
@@ -17,6 +17,7 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians) instead of the table")
     p.add_argument("--no-images", action="store_true", help="leave the camera images out of the log (on by default for short jobs)")
     p.add_argument("--force", action="store_true", help="overwrite an existing log")
+    add_strict(p)
     p.set_defaults(run=run)
 
 
@@ -34,6 +35,9 @@ def run(args) -> int:
         print(json.dumps(result.to_dict(), allow_nan=False, ensure_ascii=False))
     else:
         print(format_table(result))
+    if result.log_error:
+        print(f"cell run: {result.log}: {result.log_error}; the run stopped there", file=sys.stderr)
+        return EXIT_FAILED
     if result.interrupted:
         print(f"cell run: interrupted; the log {result.log} holds the run so far", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -5,6 +5,6 @@ Foxglove messages from plain numbers, ``schemas`` holds the JSON Schemas,
 ``read`` reads a log back. Nothing outside this package knows the MCAP format.
 """
 
-from .writer import LogExistsError, McapLog, interrupts_between_records
+from .writer import LogExistsError, LogWriteError, McapLog, interrupts_between_records
 
-__all__ = ["LogExistsError", "McapLog", "interrupts_between_records"]
+__all__ = ["LogExistsError", "LogWriteError", "McapLog", "interrupts_between_records"]

@@ -8,6 +8,13 @@ a regular file that starts with the MCAP magic, no record longer than the
 file, and every chunk within :data:`~cell.limits.MAX_LOG_CHUNK_BYTES` once
 decompressed (a 2 KB zstd frame can claim 50 MB). Whatever the ``mcap``
 library raises on a damaged file is raised as :class:`LogError`.
+
+Its integrity too: every chunk's CRC (of its decompressed records), every
+attachment's, and — in a finished file — the data section's and the summary's
+(the ``mcap`` readers check none of them by default: a flipped byte inside a
+compressed chunk changed a marker's 0.189 into 0.781 and the log read as
+good). A failure is a LogError that says which chunk (its number, byte offset
+and the span of log time its messages cover) and what still verifies.
 """
 
 from __future__ import annotations
@@ -16,13 +23,14 @@ import json
 import math
 import os
 import stat
+import zlib
 from collections.abc import Iterator
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 from mcap.decoder import DecoderFactory as _Factory
 from mcap.exceptions import EndOfFile
 from mcap.reader import NonSeekingReader, SeekingReader
-from mcap.records import Chunk, Header
+from mcap.records import Attachment, Chunk, DataEnd, Footer, Header
 from mcap.stream_reader import StreamReader
 from mcap_protobuf.decoder import DecoderFactory as ProtobufDecoderFactory
 
@@ -200,7 +208,7 @@ _checked: dict[tuple, tuple[int, bool]] = {}  # (device, inode, size, mtime) →
 
 
 def check_log(path, started: bool = False) -> int:
-    """The file's size, once it is known to be safe to read (see the module docstring); LogError if not.
+    """The file's size, once it is known to be safe to read and intact (see the module docstring); LogError if not.
 
     A log being written is empty, or holds part of its header, until its first
     flush: that reads as no messages, unless ``started`` asks for a header
@@ -219,10 +227,11 @@ def check_log(path, started: bool = False) -> int:
             if head != MCAP0_MAGIC[:len(head)]:
                 raise LogError("not an MCAP log (it does not start with the MCAP magic)")
             stream.seek(0)
-            chunks, header = _scan(stream, st.st_size) if head == MCAP0_MAGIC else (set(), False)
-            if header and is_finished(path):
-                _check_indexes(stream, st.st_size, chunks)
-        _checked[key] = (st.st_size, header)
+            scan = _scan(stream, st.st_size) if head == MCAP0_MAGIC else _Scan()
+            if scan.header and is_finished(path):
+                _check_indexes(stream, st.st_size, set(scan.chunks))
+            _verify(stream, scan)
+        _checked[key] = (st.st_size, scan.header)
     size, header = _checked[key]
     if started and not header:
         raise LogError("the file is empty, not an MCAP log" if size == 0 else
@@ -230,23 +239,42 @@ def check_log(path, started: bool = False) -> int:
     return size
 
 
-def _scan(stream, size: int) -> tuple[set[int], bool]:
-    """Offsets of the chunks and whether there is a header, every record read once in file order.
+@dataclass
+class _Scan:
+    """What one pass over the records found: the chunks (offset → (first, last log time [ns])), those whose CRC
+    fails, the attachments whose CRC fails, where the data section and the summary end and their CRCs."""
+
+    header: bool = False
+    chunks: dict[int, tuple[int, int]] = field(default_factory=dict)
+    corrupt: list[int] = field(default_factory=list)  # offsets of chunks whose CRC fails
+    attachments: list[str] = field(default_factory=list)  # names of attachments whose CRC fails
+    data_end: tuple[int, int] | None = None  # (offset of the DataEnd record, its data-section CRC)
+    footer: tuple[int, Footer] | None = None  # (offset of the Footer record, the footer)
+
+
+def _scan(stream, size: int) -> _Scan:
+    """Every record read once in file order: the chunks (size and CRC checked), attachments, data end and footer.
 
     The end of an unfinished file may be cut short anywhere: it is read up to its last whole record.
     """
-    offsets = set()
+    found = _Scan()
     reader = StreamReader(stream, emit_chunks=True, record_size_limit=size)
-    header = False
     try:
         at = stream.tell() + len(MCAP0_MAGIC)
         for record in reader.records:
-            if not header and not isinstance(record, Header):
+            if not found.header and not isinstance(record, Header):
                 raise LogError(f"not a readable MCAP log (it starts with a {type(record).__name__} record, not a header)")
-            header = True
+            found.header = True
             if isinstance(record, Chunk):
-                _check_chunk(record)
-                offsets.add(at)
+                if not _chunk_intact(record):
+                    found.corrupt.append(at)
+                found.chunks[at] = (record.message_start_time, record.message_end_time)
+            elif isinstance(record, Attachment) and not _attachment_intact(stream, at):
+                found.attachments.append(record.name)
+            elif isinstance(record, DataEnd):
+                found.data_end = (at, record.data_section_crc)
+            elif isinstance(record, Footer):
+                found.footer = (at, record)
             at = stream.tell()
     except EndOfFile:  # a writer that was killed leaves the last record cut short
         pass
@@ -254,7 +282,73 @@ def _scan(stream, size: int) -> tuple[set[int], bool]:
         raise
     except Exception as e:
         raise _damaged(e) from None
-    return offsets, header
+    return found
+
+
+def _chunk_intact(chunk: Chunk) -> bool:
+    """Its size within the limits (LogError if not) and its records' CRC, where the writer gave one, right."""
+    data = _check_chunk(chunk)
+    if chunk.uncompressed_crc == 0:  # no CRC written: nothing to check
+        return True
+    return zlib.crc32(data) == chunk.uncompressed_crc and len(data) == chunk.uncompressed_size
+
+
+def _attachment_intact(stream, at: int) -> bool:
+    """An attachment record's CRC (over its fields after the opcode and length), where the writer gave one."""
+    here = stream.tell()
+    try:
+        stream.seek(at)
+        raw = stream.read(here - at)
+    finally:
+        stream.seek(here)
+    stored = int.from_bytes(raw[-4:], "little")
+    return stored == 0 or zlib.crc32(raw[9:-4]) == stored
+
+
+def _crc_of(stream, start: int, end: int) -> int:
+    """The CRC32 of the file's bytes [start, end), read in blocks."""
+    here = stream.tell()
+    crc = 0
+    try:
+        stream.seek(start)
+        left = end - start
+        while left > 0:
+            block = stream.read(min(left, 1 << 20))
+            if not block:
+                break
+            crc = zlib.crc32(block, crc)
+            left -= len(block)
+    finally:
+        stream.seek(here)
+    return crc
+
+
+def _verify(stream, scan: _Scan) -> None:
+    """LogError naming what fails its CRC and what still verifies (see the module docstring)."""
+    n = len(scan.chunks)
+    order = {offset: i for i, offset in enumerate(sorted(scan.chunks), 1)}
+    if scan.corrupt:
+        def span(offset: int) -> str:
+            first, last = scan.chunks[offset]
+            return f"#{order[offset]} at byte {offset}, log time {first / 1e9:.3f}-{last / 1e9:.3f} s"
+
+        bad = "; ".join(span(o) for o in scan.corrupt[:5]) + (f"; and {len(scan.corrupt) - 5} more" if len(scan.corrupt) > 5 else "")
+        good = n - len(scan.corrupt)
+        raise LogError(f"corrupt: {'a chunk' if len(scan.corrupt) == 1 else f'{len(scan.corrupt)} chunks'} of {n} fail"
+                       f"{'s' if len(scan.corrupt) == 1 else ''} its CRC ({bad}): the data changed after it was written, "
+                       f"and its messages cannot be trusted; the other {good} chunk{'s' if good != 1 else ''} verify")
+    if scan.attachments:
+        names = ", ".join(repr(a[:60]) for a in scan.attachments[:5])
+        raise LogError(f"corrupt: the attachment{'s' if len(scan.attachments) > 1 else ''} {names} fail{'s' if len(scan.attachments) == 1 else ''} "
+                       f"its CRC; all {n} chunks of messages verify")
+    if scan.data_end is not None and scan.data_end[1] != 0 and _crc_of(stream, 0, scan.data_end[0]) != scan.data_end[1]:
+        raise LogError(f"corrupt: the data section fails its CRC although all {n} chunks of messages verify: "
+                       f"what lies between them (metadata, message indexes) cannot be trusted")
+    if scan.footer is not None:
+        at, footer = scan.footer
+        if footer.summary_start and footer.summary_crc and _crc_of(stream, footer.summary_start, at + 1 + 8 + 16) != footer.summary_crc:
+            raise LogError(f"corrupt: the summary (the indexes and statistics at the end) fails its CRC; all {n} chunks "
+                           f"of messages verify")
 
 
 def _check_indexes(stream, size: int, chunks: set[int]) -> None:
@@ -270,8 +364,8 @@ def _check_indexes(stream, size: int, chunks: set[int]) -> None:
                            f"where no chunk starts)")
 
 
-def _check_chunk(chunk: Chunk) -> None:
-    """A chunk that decompresses to at most MAX_LOG_CHUNK_BYTES, whatever its header and frame claim."""
+def _check_chunk(chunk: Chunk) -> bytes:
+    """The records of a chunk that decompresses to at most MAX_LOG_CHUNK_BYTES, whatever its header and frame claim."""
     limit = MAX_LOG_CHUNK_BYTES
     if chunk.uncompressed_size > limit:
         raise LogError(f"a chunk of the log holds {chunk.uncompressed_size} bytes decompressed "
@@ -282,11 +376,20 @@ def _check_chunk(chunk: Chunk) -> None:
         declared = zstandard.frame_content_size(chunk.data)  # the decompressor allocates this, whatever else says
         if declared > limit or (declared >= 0 and declared != chunk.uncompressed_size):
             raise LogError(f"a chunk of the log claims {declared} bytes decompressed, its header {chunk.uncompressed_size}")
-    elif chunk.compression == "lz4":
+        try:
+            return zstandard.ZstdDecompressor().decompress(chunk.data, max_output_size=chunk.uncompressed_size)
+        except zstandard.ZstdError:
+            return b""  # what the CRC check then reports as a corrupt chunk
+    if chunk.compression == "lz4":
         import lz4.frame
 
-        data = lz4.frame.LZ4FrameDecompressor().decompress(chunk.data, max_length=limit + 1)
+        try:
+            data = lz4.frame.LZ4FrameDecompressor().decompress(chunk.data, max_length=limit + 1)
+        except RuntimeError:
+            return b""
         if len(data) > limit:
             raise LogError(f"a chunk of the log decompresses to more than {limit} bytes (the limit for logs)")
-    elif chunk.compression != "":
+        return data
+    if chunk.compression != "":
         raise LogError(f"a chunk of the log is compressed with {chunk.compression[:20]!r} (zstd, lz4 or none)")
+    return chunk.data

@@ -10,17 +10,26 @@ optional value is an optional key), and a None anywhere else is refused.
 Times are nanoseconds on the run's one simulated clock; each channel's
 timestamps must not go backwards (checked here).
 
-Safe against failure: a background thread flushes what was written to disk
-every ``flush_interval_s`` of wall time (1 s) — whether or not the run writes
-again — and :meth:`McapLog.close` (called by the context manager, so on any
-error and on Ctrl-C) finishes the file with its summary. A file that already
-exists is refused unless ``force``.
+The file is created exclusively (:func:`cell.output_files.create`): an existing
+file is refused unless ``force``, and two runs onto one name cannot both write it.
+Every chunk carries its CRC, and the data section its CRC too (``cell inspect``
+checks them).
+
+Safe against failure: what was written reaches the disk at least every
+``flush_interval_s`` of wall time (1 s) — flushed by the run's own next write
+once the interval is over, or by a background thread when the run writes
+nothing — and :meth:`McapLog.close` (called by the context manager, so on any
+error and on Ctrl-C) finishes the file with its summary. A write the machine
+refuses (a full disk, a quota, a file-size limit, an I/O error) raises
+:class:`LogWriteError` once, in the run's thread (never a traceback from the
+flusher): the file is cut back to its last whole record, readable up to there
+(:func:`cell.log.read.iter_log`), later writes are dropped, and ``close`` leaves
+it so (:attr:`McapLog.failure` says where it is cut).
 
 Signals: a SIGINT or SIGTERM that arrives while a record is being written
-would leave the writer's chunk half built, and the finished file unreadable.
-:func:`interrupts_between_records` installs handlers that raise
-``KeyboardInterrupt`` at once outside the writer and defer it to the end of
-the write inside it. A SIGKILL cannot be caught: the file then ends at the
+would leave the writer's chunk half built, and the finished file unreadable:
+each write is a :func:`cell.signals.protected` stretch, and the signal is
+delivered at its end. A SIGKILL cannot be caught: the file then ends at the
 last flush, so at most ``flush_interval_s`` of wall time (1 s) of messages is
 lost, and :func:`cell.log.read.iter_log` reads the rest.
 """
@@ -29,54 +38,23 @@ from __future__ import annotations
 
 import json
 import os
-import signal
 import threading
+import time
 from contextlib import contextmanager
 from pathlib import Path
 
 from mcap.writer import CompressionType, Writer
 
+from cell.output_files import OutputExistsError, create
+from cell.signals import finishing, protected
+
 from .conformance import parse_json_schema
 from .schemas import JSON_SCHEMAS
 
 
-_writing = 0  # depth of writer calls under way in this process (the main thread's signal handlers read it)
-_deferred: list[int] = []  # signals that arrived while writing
-
-
-@contextmanager
-def _record():
-    """A stretch no SIGINT/SIGTERM may cut: one arriving is raised as KeyboardInterrupt when it ends."""
-    global _writing
-    _writing += 1
-    try:
-        yield
-    finally:
-        _writing -= 1
-        if _writing == 0 and _deferred:
-            _deferred.clear()
-            raise KeyboardInterrupt
-
-
-def _interrupt(signum, frame) -> None:
-    if _writing:
-        _deferred.append(signum)
-    else:
-        raise KeyboardInterrupt
-
-
-@contextmanager
 def interrupts_between_records():
-    """SIGINT and SIGTERM raise KeyboardInterrupt, never inside a log write (main thread only; else a no-op)."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    previous = {sig: signal.signal(sig, _interrupt) for sig in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+    """SIGINT and SIGTERM raise KeyboardInterrupt, never inside a log write: :func:`cell.signals.finishing`."""
+    return finishing()
 
 
 def without_nulls(value):
@@ -90,8 +68,37 @@ def without_nulls(value):
     return value
 
 
-class LogExistsError(FileExistsError):
+class LogExistsError(OutputExistsError):
     """The output file exists and overwriting it was not allowed."""
+
+
+class LogWriteError(OSError):
+    """The machine refused a write of the log (a full disk, a quota, ...): the log is cut; ``str()`` says where."""
+
+
+class _Disk:
+    """The log's file as the mcap writer sees it: each write whole or an OSError, and where whole writes end.
+
+    An unbuffered file may take part of a write and refuse the rest (a disk filling up); the mcap writer does
+    not look at how much was taken, so the rest is written here or the write fails.
+    """
+
+    def __init__(self, fd: int):
+        self.fd = fd
+        self.whole = 0  # bytes in the file that belong to writes that completed
+
+    def write(self, data) -> int:
+        view = memoryview(data)
+        while view:
+            view = view[os.write(self.fd, view):]
+        self.whole += len(data)
+        return len(data)
+
+    def tell(self) -> int:
+        return self.whole
+
+    def flush(self) -> None:
+        pass
 
 
 def _descriptor_set(message_class) -> bytes:
@@ -130,46 +137,102 @@ class McapLog:
     Parameters
     ----------
     path : the .mcap file to create.
-    force : overwrite an existing file.
+    force : overwrite an existing (regular) file.
     flush_interval_s : wall seconds between flushes of the open chunk to disk.
+
+    Raises
+    ------
+    LogExistsError — the file exists (without ``force``), or is a folder or device.
+    OSError — it cannot be made (``filename`` is the path); LogWriteError if not even its header can be written.
     """
 
     def __init__(self, path, force: bool = False, flush_interval_s: float = 1.0, chunk_size: int = 1 << 20):
         self.path = Path(path)
-        if self.path.exists() and not force:
-            raise LogExistsError(f"{self.path}: the log exists (use --force to overwrite it)")
-        if self.path.is_dir():
-            raise LogExistsError(f"{self.path}: is a folder, not a file")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._stream = open(self.path, "wb")
-        self._writer = Writer(self._stream, chunk_size=chunk_size, compression=CompressionType.ZSTD)
-        self._writer.start(profile="", library="cell")
-        self._schemas: dict[str, int] = {}
-        self._channels: dict[str, tuple[int, str]] = {}
-        self._last: dict[str, int] = {}
-        self._sequence: dict[str, int] = {}
+        try:
+            fd = create(self.path, force, "log")
+        except OutputExistsError as e:
+            raise LogExistsError(str(e)) from None
+        self._disk = _Disk(fd)
+        self._writer = Writer(self._disk, chunk_size=chunk_size, compression=CompressionType.ZSTD, enable_data_crcs=True)
+        self.failure: str | None = None  # where the log is cut, once the machine refused a write
+        self._reported = False
         self._flush_interval = flush_interval_s
+        self._next_flush = time.monotonic() + flush_interval_s
+        self._last_ns = self._flushed_ns = None  # latest message time written / on disk
         self._lock = threading.RLock()  # the writer is not thread-safe: the flusher and the run take turns
         self._dirty = False  # written since the last flush
         self.messages = 0
         self.closed = False
+        try:
+            self._writer.start(profile="", library="cell")
+        except OSError as e:
+            os.close(fd)
+            self.closed = True
+            self.path.unlink(missing_ok=True)  # ours, and it holds nothing: no half-written file is left
+            raise LogWriteError(e.errno, f"cannot write the log ({e.strerror}): nothing was logged", str(self.path)) from None
+        self._schemas: dict[str, int] = {}
+        self._channels: dict[str, tuple[int, str]] = {}
+        self._last: dict[str, int] = {}
+        self._sequence: dict[str, int] = {}
         self._stop = threading.Event()
         self._flusher = threading.Thread(target=self._flush_every_interval, name="mcap-flush", daemon=True)
         self._flusher.start()
 
     @contextmanager
     def _writing(self):
-        """One write: whole (no signal cuts it) and alone (the flusher waits)."""
-        with _record(), self._lock:
-            yield
+        """One write: whole (no signal cuts it) and alone (the flusher waits). Yields False once the log is cut:
+        the write is dropped (the first write after the machine refused one raises LogWriteError instead)."""
+        with protected(), self._lock:
+            if self.failure is not None:
+                if not self._reported:
+                    self._reported = True
+                    raise LogWriteError(self._errno, self.failure, str(self.path))
+                yield False
+                return
+            try:
+                yield True
+            except OSError as e:
+                self._reported = True
+                raise self._cut(e) from None
+
+    def _cut(self, err: OSError) -> LogWriteError:
+        """The machine refused a write: cut the file back to its last whole record; the error to raise."""
+        self._errno = err.errno
+        try:
+            os.ftruncate(self._disk.fd, self._disk.whole)
+        except OSError:
+            pass
+        held = ("no messages" if self._flushed_ns is None else
+                f"the messages up to {self._flushed_ns / 1e9:.3f} s of simulated time")
+        self.failure = (f"cannot write the log ({err.strerror or err}): it is cut at {self._disk.whole} bytes and "
+                        f"holds {held} (readable: cell inspect {self.path})")
+        return LogWriteError(err.errno, self.failure, str(self.path))
 
     def _flush_every_interval(self) -> None:
-        while not self._stop.wait(self._flush_interval):
-            with self._lock:
-                if self.closed:
-                    return
-                if self._dirty:
-                    self._flush()
+        """Flush when the interval is over and the run has not (it flushes at its own next write)."""
+        while not self._stop.wait(max(self._next_flush - time.monotonic(), 0.0)):
+            if not self._flush_if_due():
+                return
+
+    def _flush_if_due(self) -> bool:
+        """The flusher's turn: flush what waits, fsync it; False once there is nothing more to do (closed or cut).
+        A refused write is recorded, never raised here: the run's next write raises it."""
+        with self._lock:
+            if self.closed or self.failure is not None:
+                return False
+            if not self._dirty:
+                self._next_flush = time.monotonic() + self._flush_interval
+                return True
+            try:
+                self._flush()
+            except OSError as e:
+                self._cut(e)
+                return False
+        try:
+            os.fsync(self._disk.fd)  # outside the lock: the run writes on meanwhile
+        except OSError:
+            pass
+        return True
 
     # ------------------------------------------------------------------ channels
     def _channel(self, topic: str, schema_name: str, encoding: str, data_fn, message_encoding: str) -> int:
@@ -197,15 +260,19 @@ class McapLog:
         self._sequence[topic] = seq + 1
         self._writer.add_message(channel_id=channel, log_time=t_ns, publish_time=t_ns, data=data, sequence=seq)
         self.messages += 1
+        self._last_ns = t_ns if self._last_ns is None else max(self._last_ns, t_ns)
         self._dirty = True
+        if time.monotonic() >= self._next_flush:  # the interval is over: flush now, whatever the flusher does
+            self._flush()
 
     def write_proto(self, topic: str, message, t_ns: int) -> None:
         """A protobuf message (a ``foxglove.*`` class) on ``topic`` at ``t_ns``."""
         cls = type(message)
         data = message.SerializeToString()
-        with self._writing():
-            channel = self._channel(topic, cls.DESCRIPTOR.full_name, "protobuf", lambda: _descriptor_set(cls), "protobuf")
-            self._add(topic, channel, t_ns, data)
+        with self._writing() as ok:
+            if ok:
+                channel = self._channel(topic, cls.DESCRIPTOR.full_name, "protobuf", lambda: _descriptor_set(cls), "protobuf")
+                self._add(topic, channel, t_ns, data)
 
     def write_json(self, topic: str, schema_name: str, payload: dict, t_ns: int) -> None:
         """A JSON object on ``topic`` at ``t_ns``; ``schema_name`` is a key of :data:`JSON_SCHEMAS`.
@@ -214,44 +281,54 @@ class McapLog:
         """
         schema = JSON_SCHEMAS[schema_name]
         data = json.dumps(_payload(payload, topic), allow_nan=False, ensure_ascii=False).encode()
-        with self._writing():
-            channel = self._channel(topic, schema_name, "jsonschema", lambda: _schema_data(schema, schema_name), "json")
-            self._add(topic, channel, t_ns, data)
+        with self._writing() as ok:
+            if ok:
+                channel = self._channel(topic, schema_name, "jsonschema", lambda: _schema_data(schema, schema_name), "json")
+                self._add(topic, channel, t_ns, data)
 
     # ------------------------------------------------------------------ the rest
     def attach(self, name: str, data: bytes, media_type: str = "text/plain", t_ns: int = 0) -> None:
-        with self._writing():
-            self._writer.add_attachment(create_time=int(t_ns), log_time=int(t_ns), name=name, media_type=media_type, data=data)
+        with self._writing() as ok:
+            if ok:
+                self._writer.add_attachment(create_time=int(t_ns), log_time=int(t_ns), name=name, media_type=media_type,
+                                            data=data)
 
     def metadata(self, name: str, values: dict) -> None:
         """A metadata record: string keys and string values only."""
-        with self._writing():
-            self._writer.add_metadata(name, {str(k): str(v) for k, v in values.items()})
+        with self._writing() as ok:
+            if ok:
+                self._writer.add_metadata(name, {str(k): str(v) for k, v in values.items()})
 
     def flush(self) -> None:
         """Write the open chunk to disk (a run that dies after this leaves these messages readable)."""
-        with self._writing():
-            self._flush()
+        with self._writing() as ok:
+            if ok:
+                self._flush()
 
     def _flush(self) -> None:  # callers hold the lock
         self._writer.flush()
-        try:
-            os.fsync(self._stream.fileno())
-        except OSError:
-            pass
+        self._flushed_ns = self._last_ns
         self._dirty = False
+        self._next_flush = time.monotonic() + self._flush_interval
 
     def close(self) -> None:
-        """Finish the file (summary, indexes, footer); safe to call twice."""
+        """Finish the file (summary, indexes, footer); safe to call twice. A log the machine cut is left cut:
+        :attr:`failure` says where (close never raises for it)."""
+        if self.closed:
+            return
         self._stop.set()
-        with self._writing():
+        with protected(), self._lock:
             if self.closed:
                 return
             self.closed = True
             try:
-                self._writer.finish()
+                if self.failure is None:
+                    self._writer.finish()
+                    os.fsync(self._disk.fd)
+            except OSError as e:
+                self._cut(e)
             finally:
-                self._stream.close()
+                os.close(self._disk.fd)
 
     def __enter__(self) -> McapLog:
         return self

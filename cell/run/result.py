@@ -91,10 +91,11 @@ class RunResult:
     timing: Timing
     seed: int
     interrupted: bool = False
+    log_error: str | None = None  # the machine refused a write of the log: where it is cut (the run stopped there)
 
     @property
     def success(self) -> bool:
-        return bool(self.parts) and all(p.success for p in self.parts) and not self.interrupted
+        return bool(self.parts) and all(p.success for p in self.parts) and not self.interrupted and not self.log_error
 
     @property
     def faults(self) -> list[dict]:
@@ -105,7 +106,8 @@ class RunResult:
         """The `cell run --json` object (the issue's keys), plus capture, seed, the time split and the faults."""
         return {"job": self.job, "log": self.log, "parts": [p.to_dict() for p in self.parts], "success": self.success,
                 "wall_time_s": self.timing.total, "capture": self.capture, "seed": self.seed,
-                "timing_s": self.timing.to_dict(), "faults": self.faults}
+                "timing_s": self.timing.to_dict(), "faults": self.faults,
+                **({"log_error": self.log_error} if self.log_error else {})}
 
 
 def format_table(result: RunResult) -> str:
@@ -124,5 +126,6 @@ def format_table(result: RunResult) -> str:
     ok = sum(p.success for p in result.parts)
     lines.append(f"{result.job}: {ok}/{len(result.parts)} placed (capture: {result.capture}), {t.total:.1f} s "
                  f"(compile {t.compile:.1f}, plan {t.plan:.1f}, simulate {t.simulate:.1f}, log {t.log:.1f}, "
-                 f"render {t.render:.1f}); log {result.log}" + ("; INTERRUPTED" if result.interrupted else ""))
+                 f"render {t.render:.1f}); log {result.log}" + ("; INTERRUPTED" if result.interrupted else "")
+                 + ("; LOG CUT SHORT" if result.log_error else ""))
     return "\n".join(lines)

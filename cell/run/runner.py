@@ -3,7 +3,10 @@
 The log is opened only once the job has loaded (bad input leaves no file)
 and is finished whatever happens: on success, on an error, and on Ctrl-C
 (the result then says ``interrupted`` and the log holds everything up to the
-throw under way). An existing log is never overwritten without ``force``.
+throw under way). An existing log is never overwritten without ``force``, and
+the log is created exclusively (another run cannot take the same file). A disk
+that fills up (or any write the machine refuses) stops the run: the result holds
+the verdicts so far and says where the log is cut (``log_error``).
 """
 
 from __future__ import annotations
@@ -18,7 +21,7 @@ from importlib import metadata as importlib_metadata
 from pathlib import Path
 
 from cell.blas import one_blas_thread
-from cell.log import McapLog
+from cell.log import LogExistsError, LogWriteError, McapLog
 from cell.plan import reset_caches
 from cell.task.files.errors import CellInputError
 
@@ -76,6 +79,8 @@ def _run_job(job_path, out, options: RunOptions, force: bool, progress, command_
     try:
         _start_log(log, job, out, options, images, command_line)
         result = stages.run(str(out))
+    except LogWriteError:  # the disk is full (or the like): the verdicts so far, the log as far as it went
+        result = stages.so_far(str(out))
     except BaseException as err:
         if not isinstance(err, KeyboardInterrupt):
             try:
@@ -85,7 +90,8 @@ def _run_job(job_path, out, options: RunOptions, force: bool, progress, command_
         raise
     finally:
         log.close()
-    return dataclasses.replace(result, timing=dataclasses.replace(result.timing, total=time.perf_counter() - wall0))
+    return dataclasses.replace(result, timing=dataclasses.replace(result.timing, total=time.perf_counter() - wall0),
+                               log_error=log.failure)
 
 
 def _log_path(out, job_name: str, force: bool) -> Path:
@@ -103,6 +109,8 @@ def _open_log(out: Path, force: bool) -> McapLog:
     finishes it) leaves no file at all rather than an empty one."""
     try:
         return McapLog(out, force=force)
+    except LogExistsError as e:  # another run took the name since the check, or it is a device (/dev/full)
+        raise CellInputError(str(e)) from None
     except KeyboardInterrupt:
         if out.is_file() and out.stat().st_size == 0:
             out.unlink()
@@ -162,9 +170,19 @@ class _Stages:
         try:
             return self.jr.run(), False
         except KeyboardInterrupt:
-            outcomes = [self.jr.outcomes[g.order] for g in compiled.goals if g.order in self.jr.outcomes]
+            outcomes = self.finished(compiled)
             self.logger.event("warning", "run", f"interrupted after {len(outcomes)} of {len(compiled.goals)} throws")
             return outcomes, True
+
+    def finished(self, compiled) -> list[PartOutcome]:
+        """The outcomes of the goals thrown so far, in order."""
+        return [self.jr.outcomes[g.order] for g in compiled.goals if g.order in self.jr.outcomes]
+
+    def so_far(self, log_path: str) -> RunResult:
+        """The result of a run its log could not follow (the disk filled up): the verdicts of the throws done."""
+        outcomes = self.finished(self.jr.compiled) if self.jr is not None else []
+        return RunResult(self.job.name, log_path, self.job.layout.data.capture, tuple(outcomes), self.timing(),
+                         self.options.seed, False)
 
     def verdicts(self, result: RunResult, goals: int) -> None:
         """/outcome per part, /summary, the closing event and the outcome and timing metadata."""
