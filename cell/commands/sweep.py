@@ -4,22 +4,34 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import sys
 
-from .common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, positive_int, seed
+from ..limits import MAX_SAMPLES
+from .common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, add_strict, at_most, seed
+
+
+def _scheduler(text: str) -> str:
+    """--scheduler's type: a tcp address, checked before anything else is done (cell.sweep.scheduler)."""
+    from ..sweep.scheduler import scheduler_address
+
+    return scheduler_address(text)
 
 
 def add_parser(sub) -> None:
     p = sub.add_parser("sweep", help="Monte Carlo over plant uncertainty: run a job on many sampled plants (Dask)")
     p.add_argument("job", metavar="JOB", nargs="?", help="the job file (default: the bundled tasks/sort_three.yaml)")
-    p.add_argument("--samples", type=positive_int, default=100, help="sampled plants (default 100)")
+    p.add_argument("--samples", type=at_most(MAX_SAMPLES), default=100, help=f"sampled plants (default 100, at most {MAX_SAMPLES})")
     p.add_argument("--ranges", metavar="FILE", help="YAML that changes the default parameter ranges (see docs/sweep.md)")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="a running dask.distributed scheduler (default: a local cluster)")
-    p.add_argument("--workers", type=positive_int, help="local worker processes (default: 2, at most the CPU count)")
+    p.add_argument("--scheduler", metavar="ADDRESS", type=_scheduler,
+                   help="a running dask.distributed scheduler, tcp://HOST:PORT (default: a local cluster)")
+    cpus = os.cpu_count() or 1
+    p.add_argument("--workers", type=at_most(cpus), help=f"local worker processes (default: 2, at most the CPU count, {cpus})")
     p.add_argument("--seed", type=seed, default=0, help="seed of the samples and of every run in them (default 0)")
     p.add_argument("-o", "--output", metavar="RESULTS.jsonl", help="the results file (default: <job name>.sweep.jsonl here)")
     p.add_argument("--force", action="store_true", help="overwrite an existing results file")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the summary")
+    add_strict(p)
     p.set_defaults(run=run)
 
 

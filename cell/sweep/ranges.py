@@ -10,13 +10,79 @@ whose true values are not known. Factors multiply the layout's value;
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 
 import numpy as np
+from pydantic import ValidationError
 
 from cell.sim.spec import PlantSpec
+from cell.task.files.errors import CellInputError, format_path, message, translate
+from cell.task.files.schema import LayoutFile
 from cell.task.files.schema_ranges import DEFAULT_RANGES, PARAMETERS, Range
 from cell.task.files.units import MM
+
+# The layout key each parameter changes in the plant, and how: a factor multiplies it, an offset adds to it, a
+# value replaces it (:func:`perturbed` applies the same to the PlantSpec; a test checks that the two agree).
+LAYOUT_KEYS: dict[str, tuple[tuple[str, ...], str]] = {
+    "part_mass_factor": (("plant", "part_error", "mass_factor"), "factor"),
+    "part_inertia_factor": (("plant", "part_error", "inertia_factor"), "factor"),
+    "plate_friction_factor": (("plant", "contact", "friction"), "factor"),
+    "stopper_friction": (("plant", "contact", "stopper_friction"), "value"),
+    "stopper_height_offset_mm": (("arm", "stoppers", "height_mm"), "offset"),
+    "kp_factor": (("plant", "tracking", "kp_Nm_per_rad"), "factor"),
+    "kd_factor": (("plant", "tracking", "kd_Nms_per_rad"), "factor"),
+    "joint_viscous_factor": (("plant", "joint_friction", "viscous_Nms"), "factor"),
+    "joint_coulomb_factor": (("plant", "joint_friction", "coulomb_Nm"), "factor"),
+    "camera_noise_mm": (("plant", "camera", "noise_mm"), "value"),
+    "camera_drop_probability": (("plant", "camera", "drop_probability"), "value"),
+    "camera_outlier_probability": (("plant", "camera", "outlier_probability"), "value"),
+    "landing_friction_factor": (("landing", "friction"), "factor"),
+}
+
+
+def applied(layout: dict, name: str, value: float) -> dict:
+    """The layout file's data (``LayoutFile.model_dump()``) with parameter ``name`` at ``value``, as the plant sees it."""
+    (*head, key), how = LAYOUT_KEYS[name]
+    out = copy.deepcopy(layout)
+    here = out
+    for k in head:
+        here = here[k]
+    here[key] = {"factor": here[key] * value, "offset": here[key] + value, "value": value}[how]
+    return out
+
+
+def check_ranges(ranges: tuple[Range, ...], job) -> None:
+    """Every range, at both its ends, applied to the job's layout must pass the layout's own rules (its schema,
+    the limits): CellInputError with one line per range end that does not, at the ranges file's key.
+
+    A sweep perturbs the plant the layout describes; a draw the layout file itself would refuse (stoppers 998 mm
+    below the thin plate, an outlier probability of 0.9) is no plant at all, and its sample would "succeed" on a
+    clamped value.
+    """
+    layout = job.layout
+    data = layout.data.model_dump()
+    problems = []
+    for r in ranges:
+        for end in ("low", "high") if r.low != r.high else ("low",):
+            value = getattr(r, end)
+            try:
+                LayoutFile.model_validate(applied(data, r.name, value))
+            except ValidationError as e:
+                path, _ = LAYOUT_KEYS[r.name]
+                found = next(iter(what for err in e.errors() for _, _, what in translate(err, LayoutFile)))
+                joint = " " if found.startswith("must") else ": "
+                problems.append(_at(r, end, value, f"{format_path(path)} of {layout.path}{joint}{found}"))
+    if problems:
+        raise CellInputError(problems)
+
+
+def _at(r: Range, end: str, value: float, why: str) -> str:
+    if not r.source:
+        return (f"cell sweep: the default range of {r.name} ({r.low:g} to {r.high:g}) does not fit this cell: at "
+                f"{value:g}, {why}; give a narrower one with --ranges")
+    path = ("ranges", r.name, end) if r.low != r.high else ("ranges", r.name)
+    return message(r.source, r.marks.at(path), path, f"{value:g}: {why}")
 
 
 def perturbed(spec: PlantSpec, contact: dict, values: dict[str, float]) -> tuple[PlantSpec, dict]:
