@@ -11,13 +11,18 @@ YAML, or too much of it, in one line saying so.
 from __future__ import annotations
 
 import copy
+import dataclasses
 import itertools
 import json
 import math
 import os
+import re
 import shutil
+import subprocess
+import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from hypothesis import HealthCheck, given, settings
@@ -25,7 +30,7 @@ from hypothesis import strategies as st
 
 from cell.limits import MAX_ERRORS, MAX_LOG_CHUNK_BYTES, MAX_MESH_BYTES, MAX_TEXT_CHARS
 from tests import strategies as S
-from conftest import ROOT, cell_process, run_cli
+from conftest import PAPER_JOB, ROOT, cell_process, run_cli
 
 FAST = dict(derandomize=True, deadline=None,
             suppress_health_check=[HealthCheck.function_scoped_fixture, HealthCheck.too_slow, HealthCheck.data_too_large])
@@ -550,3 +555,501 @@ def test_the_process_prints_one_line_and_exits_2(project, logs):
 def test_the_entry_point_too(project):
     proc = cell_process("compile", "/dev/zero", script=True)
     assert proc.returncode == 2 and proc.stderr.count("\n") == 1 and "not a regular file" in proc.stderr
+
+
+# =========================================================================== second pass (issue 17)
+# --------------------------------------------------------------------------- limits before work
+
+
+@pytest.mark.parametrize("kind, at, value, says", [
+    ("layout", ("plant", "settle_ms"), 1e6, "a trial would take up to 2,009,200 plant steps"),
+    ("layout", ("plant", "settle_ms"), 1e9, "plant steps"),
+    ("layout", ("plant", "time_step_ms"), 1e-9, "plant steps"),
+    ("layout", ("landing", "settle_ms"), 1e9, "plant steps"),
+    ("layout", ("plant", "camera", "window_end_ms"), 1e6, "plant steps"),
+    ("layout", ("plant", "solver_iterations"), 10**12, "must be <= 1000"),
+    ("layout", ("arm", "plate", "length_mm"), 1e7, "lengths in a workcell are at most 100000 mm"),
+    ("layout", ("arm", "theta_dot_max_deg_s"), 1e9, "at most 100 m/s"),
+    ("layout", ("gravity_mps2",), 1e9, "must be <= 100"),
+    ("layout", ("plant", "camera", "window_end_ms"), 5.0, "must be > window_start_ms (10)"),
+    ("layout", ("landing", "position_tolerance_mm"), 1e9, "at most 100000 mm"),
+    ("layout", ("landing", "angle_tolerance_deg"), 1e9, "must be <= 180"),
+    ("part", ("markers", 0, "position_mm", 0), 1e6, "at most 100000 mm"),
+])
+def test_sizes_durations_and_counts_beyond_what_the_cell_can_do(project, capsys, kind, at, value, says):
+    """Refused when the file is read — before anything is allocated, meshed or simulated — at its key."""
+    file = fresh(project, FOLDER[kind])
+    text, lines = S.dump(S.replaced(VALID[kind], at, value))
+    file.write_text(text)
+    for argv in (["validate", str(file)], ["run", str(job_using(project, **{kind: file})), "-o", str(project / "no.mcap")]):
+        code, out, err = run_cli(capsys, *argv)
+        line = problem_line(argv, code, out, err)
+        assert line.startswith(f"{file}:{S.line_of(lines, at)}:") and f": {S.format_path(at)}: " in line and says in line, line
+        no_output_left(argv)
+
+
+def test_trial_steps_name_the_duration_that_makes_a_trial_too_long():
+    """Steps per trial = its longest duration / the time step, against MAX_TRIAL_STEPS; and the bounds the limit
+    assumes are the planner's and the model's own."""
+    from cell.limits import IDEAL_LANDING_S, LONGEST_FLIGHT_S, LONGEST_MOTION_S, MAX_TRIAL_STEPS
+    from cell.model.nominal import ThrowModel
+    from cell.plan import ConvexOptions, NLPOptions
+    from cell.run.orchestrate import IDEAL_SETTLE_S
+    from cell.task.files.schema_plant import Plant, trial_steps_problem
+
+    assert LONGEST_MOTION_S == max(ConvexOptions().spline_segments) * NLPOptions().dt_max
+    assert LONGEST_FLIGHT_S == ThrowModel.__dataclass_fields__["flight_time_max"].default
+    assert IDEAL_LANDING_S == IDEAL_SETTLE_S
+    longest = 50e-3 + LONGEST_MOTION_S + LONGEST_FLIGHT_S + 0.6  # the paper cell's, landing included
+    assert trial_steps_problem(Plant(), 600.0) is None and longest / 0.5e-3 < MAX_TRIAL_STEPS
+    finest = longest / MAX_TRIAL_STEPS * 1e3  # ms: the smallest step the paper cell's trials fit in
+    step = lambda ms: Plant.model_construct(time_step_ms=ms)  # noqa: E731 (the camera's own rule aside)
+    assert trial_steps_problem(step(finest * 1.001), 600.0) is None
+    assert trial_steps_problem(step(finest * 0.999), 600.0)[0] == ("plant", "time_step_ms")
+    assert trial_steps_problem(Plant(settle_ms=1e5), 600.0)[0] == ("plant", "settle_ms")
+    assert trial_steps_problem(Plant(), 1e6)[0] == ("landing", "settle_ms")
+    assert trial_steps_problem(Plant(), None) is None  # an ideal capture does not simulate the landing's settle
+
+
+def test_counts_and_addresses_on_the_command_line_are_checked_before_any_work(capsys, tmp_path):
+    out = tmp_path / "none.jsonl"
+    for argv, says in [(["--samples", "1000000000"], "must be from 1 to 100000"), (["--workers", "1000000"], "--workers"),
+                       (["--scheduler", ""], "empty address (leave --scheduler out for a local cluster)"),
+                       (["--scheduler", "garbage"], "no port"), (["--scheduler", "tls://127.0.0.1:8786"], "only tcp://"),
+                       (["--scheduler", "inproc://x"], "only tcp://"), (["--scheduler", "tcp://[::1"], "brackets"),
+                       (["--scheduler", "tcp://h:99999"], "from 1 to 65535"), (["--scheduler", "tcp://a b:1"], "spaces")]:
+        code, _, err = run_cli(capsys, "sweep", str(SHIPPED["job"]), "-o", str(out), *argv)
+        one_line(code, err, says)
+        assert not out.exists()
+
+
+def test_a_scheduler_that_does_not_answer_as_one_is_said_so_in_bounded_time():
+    """The probe reads a Dask scheduler's handshake before Dask does: a silent listener, one that answers HTTP,
+    a closed port — each one line, within the probe's timeout, without Dask's reader believing a 3 EiB length."""
+    import socket
+    import threading
+
+    from cell.sweep.scheduler import probe
+    from cell.task.files.errors import CellInputError
+
+    def listener(answer: bytes | None):
+        server = socket.socket()
+        server.bind(("127.0.0.1", 0))
+        server.listen(4)
+
+        def serve():
+            while True:
+                try:
+                    conn, _ = server.accept()
+                except OSError:
+                    return
+                if answer is not None:
+                    conn.sendall(answer)
+                    conn.close()
+                else:
+                    held.append(conn)  # accepts, never answers
+        held: list = []
+        threading.Thread(target=serve, daemon=True).start()
+        return server
+
+    silent, http = listener(None), listener(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")
+    closed = socket.socket()
+    closed.bind(("127.0.0.1", 0))
+    port = closed.getsockname()[1]
+    closed.close()
+    for address, says in [(f"tcp://127.0.0.1:{silent.getsockname()[1]}", "sent no Dask handshake within 1 s"),
+                          (f"tcp://127.0.0.1:{http.getsockname()[1]}", "not a Dask scheduler's handshake"),
+                          (f"tcp://127.0.0.1:{port}", "no Dask scheduler there")]:
+        with pytest.raises(CellInputError, match=re.escape(says)):
+            probe(address, timeout_s=1.0)
+    silent.close()
+    http.close()
+
+
+def test_sweep_ranges_obey_the_rules_of_the_file_they_perturb(project, capsys):
+    """A range is applied to the job's layout at both its ends and checked by the layout's own schema, before the
+    compile or a cluster: the stoppers 998 mm below the plate, an outlier probability the layout refuses."""
+    from cell.sim.settings import plant_spec
+    from cell.sweep.ranges import LAYOUT_KEYS, applied, perturbed
+    from cell.task import load_layout
+    from cell.task.files.schema import LayoutFile
+
+    ranges = fresh(project, "sweeps")
+    ranges.write_text("ranges:\n  stopper_height_offset_mm: -998\n  camera_outlier_probability: {low: 0, high: 0.9}\n")
+    out = project / f"o{next(_n)}.jsonl"
+    code, _, err = run_cli(capsys, "sweep", str(SHIPPED["job"]), "--ranges", str(ranges), "--samples", "1", "-o", str(out))
+    lines = err.splitlines()
+    assert code == 2 and len(lines) == 2 and "Traceback" not in err and not out.exists(), err
+    assert lines[0].startswith(f"{ranges}:2:3: ranges.stopper_height_offset_mm: -998: arm.stoppers.height_mm of ")
+    assert lines[0].endswith("must be >= 0 (got -996.0)")
+    assert lines[1].startswith(f"{ranges}:3:") and "plant.camera.outlier_probability" in lines[1] and "< 0.5" in lines[1]
+    # the layout key each parameter names is the one perturbed() changes in the plant
+    layout = load_layout()
+    spec, data = plant_spec(layout), layout.data.model_dump()
+    for name in LAYOUT_KEYS:
+        value = {"stopper_height_offset_mm": 0.25}.get(name, 0.3 if "probability" in name or "noise" in name else 0.8)
+        want, _ = perturbed(spec, {"friction": 0.8}, {name: value})
+        got = plant_spec(dataclasses.replace(layout, data=LayoutFile.model_validate(applied(data, name, value))))
+        if name != "landing_friction_factor":  # the liners' friction is not the plant's: checked in the contact below
+            assert np.allclose(_numbers(got), _numbers(want), rtol=1e-12, atol=1e-15), name
+        else:
+            assert got == spec and perturbed(spec, {"friction": 0.8}, {name: value})[1]["friction"] == pytest.approx(0.64)
+
+
+def _numbers(spec) -> list[float]:
+    out = []
+    for f in dataclasses.fields(spec):
+        v = getattr(spec, f.name)
+        out += _numbers(v) if dataclasses.is_dataclass(v) else ([float(v)] if isinstance(v, (int, float)) and v is not None else [])
+    return out
+
+
+# --------------------------------------------------------------------------- meshes: counts from the header, one body
+
+
+def test_mesh_counts_come_from_the_header_before_trimesh_parses(project, capsys, monkeypatch):
+    import struct
+
+    import trimesh
+
+    meshes = project / "parts" / "meshes"
+    padded = meshes / f"padded{next(_n)}.ply"  # the face count past 4 KiB of comments, 2.4 M faces declared and there
+    n = 2_400_000
+    head = ("ply\nformat binary_little_endian 1.0\n" + "comment " + "x" * 5000 + "\nelement vertex 3\nproperty float x\n"
+            f"property float y\nproperty float z\nelement face {n}\nproperty list uchar int vertex_indices\nend_header\n")
+    padded.write_bytes(head.encode() + struct.pack("<9f", 0, 0, 0, 1, 0, 0, 0, 1, 0) + struct.pack("<B3i", 3, 0, 1, 2) * n)
+    cut = meshes / f"cut{next(_n)}.stl"  # a binary STL cut short: its header's count does not fit its size
+    cut.write_bytes(b"\0" * 80 + struct.pack("<I", 12) + b"\x01" * (50 * 12 - 7))
+    monkeypatch.setattr(trimesh, "load_mesh", lambda *a, **k: pytest.fail("trimesh parsed a mesh the header refuses"))
+    for mesh, says in [(padded, "has 2400000 faces (at most 100000"),
+                       (cut, "is a binary STL whose header says 12 triangles (84 + 50 × 12 = 684 bytes), but the file has 677")]:
+        file, line = _part_with_mesh(project, f"meshes/{mesh.name}")
+        code, out, err = run_cli(capsys, "validate", str(file))
+        got = problem_line(["validate", str(file)], code, out, err)
+        assert got.startswith(f"{file}:{line}:") and says in got, got
+
+
+def test_a_mesh_of_two_bodies_is_not_one_part(project, capsys):
+    import trimesh
+
+    a, b = trimesh.creation.box(extents=[30, 30, 30]), trimesh.creation.box(extents=[30, 30, 30])
+    b.apply_translation([60, 0, 0])
+    two = project / "parts" / "meshes" / f"two{next(_n)}.stl"
+    trimesh.util.concatenate([a, b]).export(two)
+    file, line = _part_with_mesh(project, f"meshes/{two.name}")
+    code, out, err = run_cli(capsys, "validate", str(file))
+    assert "is 2 separate bodies, not one" in problem_line(["validate", str(file)], code, out, err)
+
+
+# --------------------------------------------------------------------------- plausibility: markers, the arm, --strict
+
+
+def test_the_pose_fit_condition_number_has_its_closed_form():
+    from cell.task.files.plausibility import pose_fit_condition
+
+    for s, radius in [(0.01, 0.03), (0.03, 0.03), (0.05, 0.03)]:  # two markers at ±s: diag(2, 2, 2 s² / R²)
+        q = np.array([[s, 0.0], [-s, 0.0]])
+        assert pose_fit_condition(q, radius) == pytest.approx(max(1.0, (radius / s) ** 2))
+    assert pose_fit_condition(np.array([[0.01, 0.02]] * 4), 0.03) == math.inf  # one point: no orientation
+
+
+@pytest.mark.parametrize("markers, says", [
+    ([[0, -15, 0]] * 4, "the camera cannot measure its orientation (the pose fit's condition number is infinite"),
+    ([[0, -15, 0], [0.5, -15, 0], [0, -15, 0.5]], "condition number is"),
+    ([[-25, -15, 10], [25, -15, 10], [25, -15, -10], [90000, -15, -10]], "markers[3].position_mm: the marker lies 89.97 m"),
+])
+def test_markers_must_lie_on_the_part_and_span_it(project, capsys, markers, says):
+    data = S.replaced(VALID["part"], ("markers",), [{"name": f"m{i}", "position_mm": p} for i, p in enumerate(markers)])
+    file = fresh(project, "parts")
+    file.write_text(S.dump(data)[0])
+    code, out, err = run_cli(capsys, "validate", str(file))
+    assert says in problem_line(["validate", str(file)], code, out, err)
+    # collinear markers still fix a planar pose: accepted
+    line = [{"name": f"m{i}", "position_mm": [-25 + 10 * i, -15, 0]} for i in range(4)]
+    file.write_text(S.dump(S.replaced(VALID["part"], ("markers",), line))[0])
+    assert run_cli(capsys, "validate", str(file))[0] == 0
+
+
+@pytest.mark.parametrize("kind, at, value, says", [
+    ("part", ("mass_kg",), 30.0, "warning: the arm's 18 N·m cannot hold 30 kg at 0.1 m, its nearest throwing radius (29.4 N·m needed)"),
+    ("part", ("mass_kg",), 1e-9, "warning: the plant cannot simulate a 1e-09 kg part on its 50 N/mm arm contacts"),
+    ("part", ("mesh", "units"), "m", "warning: the part is 60 m long, 96.8× the arm's 620 mm plate: is it in the right units?"),
+    ("layout", ("arm", "torque", "peak_Nm"), 1e-11, "warning: the arm's 1e-11 N·m spins its"),
+    ("layout", ("landing", "position_tolerance_mm"), 1e4, "more than the 48 mm pockets are wide"),
+    ("layout", ("plant", "part_error", "mass_factor"), 50.0, "warning: the plant's part has 50× the mass"),
+])
+def test_values_far_outside_what_the_arm_can_hold_or_throw_warn_and_strict_refuses(project, capsys, kind, at, value, says):
+    data = S.replaced(VALID[kind], at, value)
+    if at == ("mesh", "units"):
+        data = {k: v for k, v in data.items() if k != "markers"}  # the block's markers are in mm
+    file = fresh(project, FOLDER[kind])
+    text, lines = S.dump(data)
+    file.write_text(text)
+    job = job_using(project, **{kind: file})
+    code, out, err = run_cli(capsys, "validate", str(job))
+    # a warning, not an error (the 60 m block also fits no pocket: that is the job's error, beside the warning)
+    assert code == 0 and out.strip() == f"{job}: ok (job)" or at == ("mesh", "units") and code == 2, out + err
+    warned = [w for w in err.splitlines() if says in w]
+    assert warned and warned[0].startswith(f"{file}:{S.line_of(lines, at)}:") and "Traceback" not in err, err
+    code, out, err = run_cli(capsys, "validate", "--strict", str(job))
+    assert code == 2 and says in one_line(code, err)
+
+
+# --------------------------------------------------------------------------- integrity: CRCs, exclusive outputs
+
+
+def _flipped_inside_a_chunk(good: bytes) -> tuple[bytes, int]:
+    """``good`` with one byte of its first chunk's compressed data flipped so that it still decompresses (the
+    payloads change, the JSON stays JSON): what the chunk's CRC alone can tell. (bytes, chunk number)."""
+    import io
+
+    import zstandard
+    from mcap.records import Chunk
+    from mcap.stream_reader import StreamReader
+
+    stream = io.BytesIO(good)
+    for k, record in enumerate(r for r in StreamReader(stream, emit_chunks=True).records if isinstance(r, Chunk)):
+        end = stream.tell()
+        data_at = end - len(record.data)
+        original = zstandard.ZstdDecompressor().decompress(record.data, max_output_size=record.uncompressed_size)
+        for i in range(len(record.data) - 1, 0, -1):
+            for bit in (0x01, 0x02, 0x04):
+                data = bytearray(record.data)
+                data[i] ^= bit
+                try:
+                    out = zstandard.ZstdDecompressor().decompress(bytes(data), max_output_size=record.uncompressed_size)
+                except zstandard.ZstdError:
+                    continue
+                changed = [j for j in range(min(len(out), len(original))) if out[j] != original[j]]
+                if len(out) == len(original) and changed and all(chr(out[j]).isdigit() for j in changed):
+                    flipped = bytearray(good)
+                    flipped[data_at + i] ^= bit
+                    return bytes(flipped), k + 1
+    raise AssertionError("no byte of the log's chunks flips into other digits")
+
+
+def test_a_flipped_byte_inside_a_chunk_is_reported_corrupt(logs, capsys):
+    """The payloads change (a digit of a value), the records still parse: only the chunk's CRC tells."""
+    from cell.log.read import iter_log
+
+    good = write_log(logs / f"crc{next(_n)}.mcap")
+    flipped, chunk = _flipped_inside_a_chunk(good.read_bytes())
+    log = logs / f"flipped{next(_n)}.mcap"
+    log.write_bytes(flipped)
+    for command in ("inspect", "report"):
+        argv = ["inspect", str(log)] if command == "inspect" else ["report", str(log), "-o", str(logs / "never")]
+        code, _, err = run_cli(capsys, *argv)
+        line = one_line(code, err, str(log), "corrupt:", "fails its CRC", f"(#{chunk} at byte ", "cannot be trusted",
+                        "chunks verify")
+    assert not (logs / "never").exists()
+    with pytest.raises(Exception, match="corrupt"):
+        list(iter_log(log))
+    assert line
+
+
+@settings(max_examples=40, **FAST)
+@given(at=st.floats(0, 1), bit=st.sampled_from([1, 2, 4, 8, 16, 32, 64, 128]))
+def test_no_flipped_byte_goes_unnoticed(logs, capsys, at, bit):
+    """Any one byte flipped anywhere in a finished log: `cell inspect` says so in one line, or reads what was written."""
+    from cell.log.read import iter_log
+
+    good = write_log(logs / f"base{next(_n)}.mcap")
+    want = [(m.topic, m.log_time, m.message) for m in iter_log(good)]
+    raw = bytearray(good.read_bytes())
+    raw[min(int(at * len(raw)), len(raw) - 1)] ^= bit
+    log = logs / f"bit{next(_n)}.mcap"
+    log.write_bytes(bytes(raw))
+    code, _, err = run_cli(capsys, "inspect", "--json", str(log))
+    if code == 2:
+        one_line(code, err, str(log))
+    else:
+        assert code == 0 and [(m.topic, m.log_time, m.message) for m in iter_log(log)] == want, err
+
+
+def test_a_second_sweep_onto_one_results_file_refuses_at_once(project, capsys, monkeypatch):
+    """The results file is created exclusively when the sweep starts, not after its compile: a second sweep while
+    the first is under way (its file locked) is refused before it compiles anything, --force or not."""
+    from cell.output_files import create
+    from cell.task.compile import compiler
+
+    monkeypatch.setattr(compiler, "compile_job", lambda *a, **k: pytest.fail("the second sweep compiled"))
+    out = project / f"same{next(_n)}.jsonl"
+    first = create(out, what="results file")  # the first sweep's file, open and locked while it samples
+    os.write(first, b'{"kind": "sweep"}\n')
+    for force in ([], ["--force"]):
+        code, _, err = run_cli(capsys, "sweep", str(SHIPPED["job"]), "--samples", "2", "-o", str(out), *force)
+        one_line(code, err, str(out), "exists" if not force else "another command is writing")
+    os.close(first)
+    assert out.read_text() == '{"kind": "sweep"}\n'
+
+
+# --------------------------------------------------------------------------- foreign logs, terminals
+
+
+def _foreign_log(path: Path, metadata: dict, topic: str = "/x") -> Path:
+    from mcap.writer import Writer
+
+    with open(path, "wb") as stream:
+        writer = Writer(stream)
+        writer.start(profile="", library="foreign")
+        schema = writer.register_schema(name="any\x1b[31m", encoding="jsonschema", data=b"{}")
+        channel = writer.register_channel(topic=topic, message_encoding="json", schema_id=schema)
+        writer.add_message(channel_id=channel, log_time=0, publish_time=0, data=b'{"a": 1}', sequence=0)
+        for name, values in metadata.items():
+            writer.add_metadata(name, values)
+        writer.finish()
+    return path
+
+
+def test_a_foreign_logs_text_never_drives_the_terminal(logs, capsys):
+    escapes = {"run": {"job": "\x1b[2J\x1b[Hcleared", "seed": "\x9b31m", "capture": "\u202eesrever"},
+               "timing": {"total_s": "nan"}}
+    log = _foreign_log(logs / f"foreign{next(_n)}.mcap", escapes, topic="/x\x1b[1A\x1b[2K\rfake line")
+    code, out, err = run_cli(capsys, "inspect", str(log))
+    assert code == 0 and out.isprintable() is False  # line breaks only
+    assert all(line.isprintable() for line in out.splitlines()), out
+    assert "\\x1b[2J" in out and "\\x9b31m" in out and "\\u202e" in out and "\\x1b[1A" in out and "\\x0dfake" in out
+    code, out, err = run_cli(capsys, "inspect", "--json", str(log))
+    info = json.loads(out)
+    assert code == 0 and out.strip().isprintable(), out
+    assert info["run"]["job"] == "\x1b[2J\x1b[Hcleared" and info["wall_time_s"] is None  # "nan" is no time
+    assert list(info["topics"]) == ["/x\x1b[1A\x1b[2K\rfake line"]
+
+
+def test_a_terminal_that_cannot_encode_unicode_gets_ascii(monkeypatch):
+    """What the encoding lacks is written in ASCII (cell's own symbols by name), the rest as it is."""
+    import io
+
+    from cell.terminal import use_what_the_terminal_encodes
+
+    for encoding, degrees in (("ascii", " deg"), ("latin-1", "°")):
+        raw = io.BytesIO()
+        stream = io.TextIOWrapper(raw, encoding=encoding)
+        monkeypatch.setattr(sys, "stdout", stream)
+        use_what_the_terminal_encodes()
+        print("φ = 150°, θ̇ → ẏ ≤ 2 σ, ✓")
+        stream.flush()
+        monkeypatch.undo()
+        assert raw.getvalue().decode(encoding) == f"phi = 150{degrees}, theta -> ydot <= 2 sigma, \\u2713\n"
+
+
+@pytest.mark.slow
+def test_the_process_on_an_ascii_terminal(logs):
+    good = write_log(logs / f"ascii{next(_n)}.mcap")
+    for argv in (["inspect", str(good)], ["plan", "--help"], ["plan", *GOAL]):
+        proc = subprocess.run([sys.executable, "-m", "cell", *argv], capture_output=True, timeout=600,
+                              env={**os.environ, "PYTHONIOENCODING": "ascii"})
+        assert proc.returncode == 0 and b"Traceback" not in proc.stderr, (argv, proc.stderr)
+        proc.stdout.decode("ascii")  # all of it ASCII
+
+
+# --------------------------------------------------------------------------- every numeric field and flag, under limits
+
+
+MEMORY_LIMIT = 2 * 1024**3  # bytes of address space the child may use (a normal `cell run` takes ~0.6 GB)
+TIME_LIMIT_S = 30.0  # per command
+
+
+@pytest.fixture(scope="module")
+def limited():
+    """A child process that runs `cell` commands in-process under MEMORY_LIMIT and TIME_LIMIT_S (tests/limited.py):
+    ``limited(argv, cwd) -> (code, out, err)``; "hang" for a command stopped by the time limit."""
+    proc = subprocess.Popen([sys.executable, str(ROOT / "tests" / "limited.py"), str(MEMORY_LIMIT), str(TIME_LIMIT_S)],
+                            stdin=subprocess.PIPE, stdout=subprocess.PIPE, text=True, encoding="utf-8")
+
+    def ask(argv: list[str], cwd: Path) -> tuple:
+        proc.stdin.write(json.dumps({"argv": [str(a) for a in argv], "cwd": str(cwd)}) + "\n")
+        proc.stdin.flush()
+        line = proc.stdout.readline()
+        assert line, f"the limited child died running {argv} (its memory or time limit, or a crash)"
+        answer = json.loads(line)
+        return answer["code"], answer["out"], answer["err"]
+
+    yield ask
+    proc.stdin.close()
+    proc.wait(timeout=60)
+
+
+def _numeric_fields() -> list[tuple[str, tuple]]:
+    out = []
+    for kind in ("part", "layout", "job", "ranges"):
+        for path in S.paths(VALID[kind]):
+            value = S.get(VALID[kind], path)
+            if isinstance(value, (int, float)) and not isinstance(value, bool):
+                out.append((kind, path))
+    return out
+
+
+NUMERIC_FIELDS = _numeric_fields()
+EXTREMES = [1e9, -1e9, 1e6, 1e5, 1e-12, -1e-12, 1e-6, 0.0, -1.0, 7.3]
+INT_EXTREMES = [2**62, 10**6, 1001, 0, -1]
+# every numeric flag, with values beyond its limit and at it (the work a valid count asks for — 1000 throws, 100 000
+# samples — is the user's to ask; these stay cheap)
+FLAGS = [(["plan", "--goal", "X", "0.4", "150", "0"], ["1e6", "-1e6", "1e-300", "nan", "1e7"]),
+         (["plan", "--goal", "0", "0.4", "150", "X"], ["1e6", "-1e6", "1e5"]),
+         (["plan", "--ydot-window", "X", "0.4", "150"], ["1e6", "-1e6", "0"]),
+         (["plan", "--goal", "0", "0.4", "150", "0", "--method", "sqp", "--starts", "X"], ["1", "0", "1001", "-1"]),
+         (["plan", "--goal", "0", "0.4", "150", "0", "--method", "sqp", "--starts", "1", "--seed", "X"], [str(2**63 - 1), "-1"]),
+         (["throw", "--goal", "0", "0.4", "150", "0", "--trials", "X"], ["1", "0", "1001"]),
+         (["throw", "--goal", "0", "0.4", "150", "0", "--trials", "1", "--tolerance", "X", "0.1", "0.01"], ["1e6", "1e-300", "0"]),
+         (["run", "JOB", "--seed", "X", "-o", "OUT"], [str(2**63 - 1), str(2**63), "-1"]),
+         (["sweep", "JOB", "--samples", "X", "-o", "OUT", "--scheduler", "tcp://127.0.0.1:1"], ["100000", "100001", "0"]),
+         (["sweep", "JOB", "--workers", "X", "-o", "OUT", "--scheduler", "tcp://127.0.0.1:1"], ["1", "100000", "0"]),
+         (["sweep", "JOB", "--seed", "X", "-o", "OUT", "--scheduler", "tcp://127.0.0.1:1"], [str(2**63 - 1), "-1"])]
+
+
+def _clean(code, err: str, what) -> None:
+    """Exit 0, 1 or 2; never a traceback, an internal error (exit 3: a MemoryError past the limit is one) or a hang."""
+    assert code in (0, 1, 2), (what, code, err[-2000:])
+    assert "Traceback" not in err and "internal error" not in err, (what, err[-2000:])
+    if code == 2:
+        assert err.strip(), what
+
+
+@pytest.mark.slow
+@settings(max_examples=35, **FAST)
+@given(data=st.data())
+def test_every_numeric_field_and_flag_under_a_memory_and_time_limit(project, limited, data):
+    """One field of a shipped file, or one flag, at an extreme value: refused in one line at its key, or run —
+    within 2 GB and 30 s (a run of the changed cell, a compile of the changed job, a sweep up to its cluster)."""
+    if data.draw(st.integers(0, 3), label="flag or field") == 0:
+        command, values = data.draw(st.sampled_from(FLAGS), label="flag")
+        value = data.draw(st.sampled_from(values), label="value")
+        out = project / f"o{next(_n)}"
+        argv = [{"X": value, "JOB": str(PAPER_JOB), "OUT": str(out)}.get(a, a) for a in command]
+        code, _, err = limited(argv, project)
+        _clean(code, err, argv)
+        return
+    kind, path = data.draw(st.sampled_from(NUMERIC_FIELDS), label="field")
+    was = S.get(VALID[kind], path)
+    value = data.draw(st.sampled_from(INT_EXTREMES if isinstance(was, int) else EXTREMES), label="value")
+    file = fresh(project, FOLDER[kind])
+    file.write_text(S.dump(S.replaced(VALID[kind], path, value))[0])
+    checked = file if kind in ("job", "ranges") else _paper_job_using(project, kind, file)
+    code, out, err = limited(["validate", str(checked)], project)
+    _clean(code, err, (path, value))
+    if code == 2:  # refused, every problem a line of its own at a file (this one, or one it changes the meaning of)
+        problems = [line for line in (out + err).splitlines() if not line.startswith("cell validate: ")]
+        assert problems and all(line.startswith(str(project)) for line in problems), (path, value, out, err)
+        return
+    if kind == "ranges":  # up to the cluster: the ranges checked against the layout, then a scheduler that is not there
+        argv = ["sweep", str(PAPER_JOB), "--ranges", str(file), "--samples", "1", "--scheduler", "tcp://127.0.0.1:1",
+                "-o", str(project / f"o{next(_n)}.jsonl")]
+    elif kind == "job" or kind == "layout" and path[0] not in ("plant", "landing"):
+        argv = ["compile", str(checked)]  # the job, the geometry and the arm: the compile is what uses them
+    else:  # the part, the plant and the landing: a whole run of the paper's throw
+        argv = ["run", str(checked), "--no-images", "-o", str(project / f"o{next(_n)}.mcap")]
+    code, out, err = limited(argv, project)
+    _clean(code, err, (path, value, argv))
+
+
+def _paper_job_using(project: Path, kind: str, file: Path) -> Path:
+    """The paper's one throw with the given part or layout file."""
+    job = yaml.safe_load(PAPER_JOB.read_text())
+    if kind == "part":
+        job["parts"] = [f"../parts/{file.name}"]
+    else:
+        job["layout"] = f"../layouts/{file.name}"
+    path = fresh(project, "tasks")
+    path.write_text(S.dump(job)[0])
+    return path
