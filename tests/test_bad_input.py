@@ -17,6 +17,7 @@ import json
 import math
 import os
 import re
+import select
 import shutil
 import subprocess
 import sys
@@ -960,6 +961,12 @@ def limited():
     def ask(argv: list[str], cwd: Path) -> tuple:
         proc.stdin.write(json.dumps({"argv": [str(a) for a in argv], "cwd": str(cwd)}) + "\n")
         proc.stdin.flush()
+        # the child's alarm answers "hang" after TIME_LIMIT_S; this bound only catches a hang the alarm cannot end
+        # (inside C code that never returns), far beyond it so that a busy machine never trips it
+        ready, _, _ = select.select([proc.stdout], [], [], 10 * TIME_LIMIT_S)
+        if not ready:
+            proc.kill()
+            pytest.fail(f"{argv} hung past the child's alarm ({10 * TIME_LIMIT_S:g} s without an answer)")
         line = proc.stdout.readline()
         assert line, f"the limited child died running {argv} (its memory or time limit, or a crash)"
         answer = json.loads(line)
@@ -1053,3 +1060,121 @@ def _paper_job_using(project: Path, kind: str, file: Path) -> Path:
     path = fresh(project, "tasks")
     path.write_text(S.dump(job)[0])
     return path
+
+
+def _listener(answer: bytes | None):
+    """A local TCP listener that accepts and answers ``answer`` (None: never answers); (server, its address)."""
+    import socket
+    import threading
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(4)
+    held: list = []
+
+    def serve():
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            if answer is None:
+                held.append(conn)
+            else:
+                conn.sendall(answer)
+                conn.close()
+    threading.Thread(target=serve, daemon=True).start()
+    return server, f"tcp://127.0.0.1:{server.getsockname()[1]}"
+
+
+def _issue_cases(project: Path, logs: Path) -> list[tuple[str, list[str], str]]:
+    """Issue 17's cases that got an exit 3, a hang, an allocation or no word: (what, argv, a fragment of the line)."""
+    import struct
+
+    import trimesh
+
+    def changed(kind: str, *edits) -> Path:
+        data = VALID[kind]
+        for at, value in edits:
+            data = S.replaced(data, at, value)
+        if kind == "part" and ("mesh", "units") in [at for at, _ in edits]:
+            data = {k: v for k, v in data.items() if k != "markers"}  # the block's markers are in mm
+        file = fresh(project, FOLDER[kind])
+        file.write_text(S.dump(data)[0])
+        return file
+
+    def run_with(kind: str, *edits, strict: bool = False) -> list[str]:
+        job = job_using(project, **{kind: changed(kind, *edits)})
+        return ["run", str(job), "--no-images", "-o", str(project / f"o{next(_n)}.mcap")] + (["--strict"] if strict else [])
+
+    meshes = project / "parts" / "meshes"
+    a, b = trimesh.creation.box(extents=[30, 30, 30]), trimesh.creation.box(extents=[30, 30, 30])
+    b.apply_translation([60, 0, 0])
+    two = meshes / f"two{next(_n)}.stl"
+    trimesh.util.concatenate([a, b]).export(two)
+    padded = meshes / f"padded{next(_n)}.ply"
+    padded.write_bytes((f"ply\nformat ascii 1.0\ncomment {'x' * 5000}\nelement vertex 3\nproperty float x\n"
+                        "property float y\nproperty float z\nelement face 2400000\nproperty list uchar int vertex_indices\n"
+                        "end_header\n").encode())
+    cut = meshes / f"cut{next(_n)}.stl"
+    cut.write_bytes(b"\0" * 80 + struct.pack("<I", 12) + b"\x01" * 500)
+    ranges = fresh(project, "sweeps")
+    ranges.write_text("ranges:\n  stopper_height_offset_mm: -998\n")
+    flipped = logs / f"flipped{next(_n)}.mcap"
+    flipped.write_bytes(_flipped_inside_a_chunk(write_log(logs / f"good{next(_n)}.mcap").read_bytes())[0])
+    sweep = ["sweep", str(PAPER_JOB), "--samples", "1", "-o", str(project / f"o{next(_n)}.jsonl")]
+    coincident = [{"name": f"m{i}", "position_mm": [0, -15, 0]} for i in range(4)]
+    far = [{"name": f"m{i}", "position_mm": p} for i, p in enumerate([[-25, -15, 10], [25, -15, 10], [25, -15, -10],
+                                                                        [1e6, -15, -10]])]
+    return [
+        ("a 10 km plate (validate ran past 150 s)", ["validate", str(changed("layout", (("arm", "plate", "length_mm"), 1e7)))],
+         "lengths in a workcell are at most 100000 mm"),
+        ("a 1000 km plate (1.9 GB)", ["validate", str(changed("layout", (("arm", "plate", "length_mm"), 1e9)))], "at most 100000 mm"),
+        ("settle_ms 1e6 (200 s without output)", run_with("layout", (("plant", "settle_ms"), 1e6)), "plant steps"),
+        ("settle_ms 1e9 (14.9 GiB)", run_with("layout", (("plant", "settle_ms"), 1e9)), "plant.settle_ms: a trial would take"),
+        ("time_step_ms 1e-9 (2.84 TiB)", run_with("layout", (("plant", "time_step_ms"), 1e-9)), "plant.time_step_ms: a trial"),
+        ("landing.settle_ms 1e9", run_with("layout", (("landing", "settle_ms"), 1e9)), "landing.settle_ms: a trial"),
+        ("--samples 1e9 (96.9 GiB)", [*sweep[:3], "1000000000", *sweep[4:]], "must be from 1 to 100000"),
+        *[(f"--scheduler {s!r}", [*sweep, "--scheduler", s], says) for s, says in
+          [("garbage", "no port"), ("tls://127.0.0.1:8786", "only tcp://"), ("inproc://x", "only tcp://"),
+           ("tcp://[::1", "brackets"), ("", "empty address")]],
+        ("four coincident markers", ["validate", str(changed("part", (("markers",), coincident)))], "cannot measure its orientation"),
+        ("a marker 1 km off the part", ["validate", str(changed("part", (("markers",), far)))],
+         "markers[3].position_mm[0]: out of range"),  # and 90 m off: "lies 89.97 m from the part's surface" (above)
+        ("two disjoint cubes", ["validate", str(_part_with_mesh(project, f"meshes/{two.name}")[0])], "2 separate bodies"),
+        ("a PLY header padded past 4 KiB", ["validate", str(_part_with_mesh(project, f"meshes/{padded.name}")[0])],
+         "has 2400000 faces"),
+        ("a malformed binary STL", ["validate", str(_part_with_mesh(project, f"meshes/{cut.name}")[0])], "is a binary STL whose header"),
+        ("a 60 m part, --strict", run_with("part", (("mesh", "units"), "m"), strict=True), "is it in the right units?"),
+        ("a 1 µg block, --strict", run_with("part", (("mass_kg",), 1e-9), strict=True), "the plant cannot simulate"),
+        ("1e-11 N·m of torque, --strict", run_with("layout", (("arm", "torque", "peak_Nm"), 1e-11), strict=True),
+         "N·m spins its"),
+        ("a camera window that ends before it starts", run_with("layout", (("plant", "camera", "window_end_ms"), 5.0)),
+         "must be > window_start_ms"),
+        ("a 1e9 mm landing tolerance", run_with("layout", (("landing", "position_tolerance_mm"), 1e9)), "at most 100000 mm"),
+        ("stoppers 998 mm below the plate", [*sweep, "--ranges", str(ranges)], "arm.stoppers.height_mm"),
+        ("a flipped byte in a chunk: inspect", ["inspect", str(flipped)], "fails its CRC"),
+        ("a flipped byte in a chunk: report", ["report", str(flipped), "-o", str(logs / f"r{next(_n)}")], "fails its CRC"),
+        ("the log onto /dev/full", ["run", str(PAPER_JOB), "--no-images", "-o", "/dev/full", "--force"], "not a regular file"),
+    ]
+
+
+@pytest.mark.slow
+def test_every_case_of_the_issue_is_one_line_under_a_memory_and_time_limit(project, logs, limited):
+    """Each case issue 17 found (an exit 3, a hang, gigabytes, or accepted without a word): exit 2 and one line,
+    under 2 GB and 30 s; a scheduler that accepts and never answers, or answers HTTP, too (bounded waits)."""
+    silent, silent_at = _listener(None)
+    http, http_at = _listener(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")
+    sweep = ["sweep", str(PAPER_JOB), "--samples", "1", "-o", str(project / f"o{next(_n)}.jsonl")]
+    cases = _issue_cases(project, logs) + [
+        ("a scheduler that never answers (ran past 400 s)", [*sweep, "--scheduler", silent_at], "sent no Dask handshake within"),
+        ("a scheduler that answers HTTP", [*sweep, "--scheduler", http_at], "not a Dask scheduler's handshake")]
+    try:
+        for what, argv, says in cases:
+            code, out, err = limited(argv, project)
+            assert code == 2 and "Traceback" not in err and "internal error" not in err, (what, code, err[-2000:])
+            assert says in problem_line(argv, code, out, err), (what, out, err)
+            no_output_left(argv) if "/dev/full" not in argv else None
+    finally:
+        silent.close()
+        http.close()
