@@ -624,42 +624,45 @@ def test_counts_and_addresses_on_the_command_line_are_checked_before_any_work(ca
         assert not out.exists()
 
 
+def _listener(answer: bytes | None):
+    """A local TCP listener that accepts and answers ``answer`` (None: never answers); (server, its address)."""
+    import socket
+    import threading
+
+    server = socket.socket()
+    server.bind(("127.0.0.1", 0))
+    server.listen(4)
+    held: list = []
+
+    def serve():
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            if answer is None:
+                held.append(conn)
+            else:
+                conn.sendall(answer)
+                conn.close()
+    threading.Thread(target=serve, daemon=True).start()
+    return server, f"tcp://127.0.0.1:{server.getsockname()[1]}"
+
+
 def test_a_scheduler_that_does_not_answer_as_one_is_said_so_in_bounded_time():
     """The probe reads a Dask scheduler's handshake before Dask does: a silent listener, one that answers HTTP,
     a closed port — each one line, within the probe's timeout, without Dask's reader believing a 3 EiB length."""
     import socket
-    import threading
 
     from cell.sweep.scheduler import probe
     from cell.task.files.errors import CellInputError
 
-    def listener(answer: bytes | None):
-        server = socket.socket()
-        server.bind(("127.0.0.1", 0))
-        server.listen(4)
-
-        def serve():
-            while True:
-                try:
-                    conn, _ = server.accept()
-                except OSError:
-                    return
-                if answer is not None:
-                    conn.sendall(answer)
-                    conn.close()
-                else:
-                    held.append(conn)  # accepts, never answers
-        held: list = []
-        threading.Thread(target=serve, daemon=True).start()
-        return server
-
-    silent, http = listener(None), listener(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")
+    (silent, silent_at), (http, http_at) = _listener(None), _listener(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n")
     closed = socket.socket()
     closed.bind(("127.0.0.1", 0))
     port = closed.getsockname()[1]
     closed.close()
-    for address, says in [(f"tcp://127.0.0.1:{silent.getsockname()[1]}", "sent no Dask handshake within 1 s"),
-                          (f"tcp://127.0.0.1:{http.getsockname()[1]}", "not a Dask scheduler's handshake"),
+    for address, says in [(silent_at, "sent no Dask handshake within 1 s"), (http_at, "not a Dask scheduler's handshake"),
                           (f"tcp://127.0.0.1:{port}", "no Dask scheduler there")]:
         with pytest.raises(CellInputError, match=re.escape(says)):
             probe(address, timeout_s=1.0)
@@ -1060,31 +1063,6 @@ def _paper_job_using(project: Path, kind: str, file: Path) -> Path:
     path = fresh(project, "tasks")
     path.write_text(S.dump(job)[0])
     return path
-
-
-def _listener(answer: bytes | None):
-    """A local TCP listener that accepts and answers ``answer`` (None: never answers); (server, its address)."""
-    import socket
-    import threading
-
-    server = socket.socket()
-    server.bind(("127.0.0.1", 0))
-    server.listen(4)
-    held: list = []
-
-    def serve():
-        while True:
-            try:
-                conn, _ = server.accept()
-            except OSError:
-                return
-            if answer is None:
-                held.append(conn)
-            else:
-                conn.sendall(answer)
-                conn.close()
-    threading.Thread(target=serve, daemon=True).start()
-    return server, f"tcp://127.0.0.1:{server.getsockname()[1]}"
 
 
 def _issue_cases(project: Path, logs: Path) -> list[tuple[str, list[str], str]]:
