@@ -951,7 +951,7 @@ def test_the_process_on_an_ascii_terminal(logs):
 
 
 MEMORY_LIMIT = 2 * 1024**3  # bytes of address space the child may use (a normal `cell run` takes ~0.6 GB)
-TIME_LIMIT_S = 30.0  # per command
+TIME_LIMIT_S = 30.0  # CPU seconds per command (tests/limited.py: CPU, not wall time, so a busy machine passes too)
 
 
 @pytest.fixture(scope="module")
