@@ -8,7 +8,8 @@ such as ``/dev/full``, a FIFO, a socket or a folder never is) and the new one is
 two forced writers cannot share one file either. :func:`publish` moves a finished temporary file into place
 without replacing what is there (a hard link, then the temporary removed), or replacing it only with ``force``.
 
-:func:`write_failure` tells a failing machine (a full disk, a quota, a file-size limit, an I/O error: exit 1)
+:func:`write_failure` tells a failing machine (a full disk, a quota, a file-size limit, an I/O error, a
+read-only file system: exit 1)
 from a bad name (exit 2). Nothing here imports anything of ``cell``.
 """
 
@@ -20,8 +21,9 @@ import os
 import stat
 from pathlib import Path
 
-# The machine failed the write, not the user's choice of name: a full disk, a quota, a size limit, a device error.
-WRITE_FAILURES = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO})
+# The machine failed the write, not the user's choice of name: a full disk, a quota, a size limit, a device error, a
+# file system mounted read-only.
+WRITE_FAILURES = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EIO, errno.EROFS})
 
 
 class OutputExistsError(FileExistsError):

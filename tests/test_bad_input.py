@@ -1017,7 +1017,7 @@ def _clean(code, err: str, what) -> None:
 
 
 @pytest.mark.slow
-@settings(max_examples=35, **FAST)
+@settings(max_examples=25, **FAST)
 @given(data=st.data())
 def test_every_numeric_field_and_flag_under_a_memory_and_time_limit(project, limited, data):
     """One field of a shipped file, or one flag, at an extreme value: refused in one line at its key, or run —

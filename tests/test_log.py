@@ -185,3 +185,23 @@ def test_two_writers_never_share_a_file(tmp_path):
         with pytest.raises(LogExistsError, match="not a regular file"):
             McapLog(device, force=True)
         assert Path(device).exists()
+
+
+def test_a_read_only_disk_is_a_write_failure_of_the_machine(tmp_path, capsys, monkeypatch):
+    """A log that cannot be created on a read-only file system: one line naming it, exit 1 (the machine, not a bad
+    name: exit 2 is for those), and no file."""
+    from cell import output_files
+    from conftest import ROOT, run_cli
+
+    out = tmp_path / "ro.mcap"
+    real = output_files.os.open
+
+    def read_only(path, flags, *mode):
+        if str(path) == str(out) and flags & os.O_CREAT:
+            raise OSError(errno.EROFS, os.strerror(errno.EROFS))
+        return real(path, flags, *mode)
+
+    monkeypatch.setattr(output_files.os, "open", read_only)
+    code, _, err = run_cli(capsys, "run", str(ROOT / "tasks" / "paper_throw.yaml"), "--no-images", "-o", str(out))
+    assert code == 1 and err.splitlines() == [f"{out}: Read-only file system"], err
+    assert not out.exists()
