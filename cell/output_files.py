@@ -45,22 +45,7 @@ def create(path, force: bool = False, what: str = "file") -> int:
         with ``filename`` set to ``path``.
     """
     path = Path(path)
-    try:
-        st = os.lstat(path)
-    except FileNotFoundError:
-        st = None
-    except OSError as e:  # a name too long, a folder we may not look into
-        raise OSError(e.errno, e.strerror, str(path)) from None
-    if st is not None:
-        if stat.S_ISDIR(st.st_mode) or (stat.S_ISLNK(st.st_mode) and path.is_dir()):
-            raise OutputExistsError(f"{path}: is a folder, not a file")
-        if not force:
-            raise OutputExistsError(f"{path}: the {what} exists (use --force to overwrite it)")
-        if not (stat.S_ISREG(st.st_mode) or stat.S_ISLNK(st.st_mode)):
-            raise OutputExistsError(f"{path}: not a regular file (a device, pipe or socket): it cannot be the {what}")
-        if stat.S_ISREG(st.st_mode) and _locked(path):
-            raise OutputExistsError(f"{path}: another command is writing this {what} right now (even --force does not "
-                                    f"take it from it); wait for it, or use another name")
+    if refuse_early(path, force, what):
         try:
             os.unlink(path)  # a symlink: the link goes, never what it points at
         except FileNotFoundError:
@@ -80,6 +65,34 @@ def create(path, force: bool = False, what: str = "file") -> int:
     except OSError:
         pass  # a file system without locks: exclusive creation still holds
     return fd
+
+
+def refuse_early(path, force: bool = False, what: str = "file") -> bool:
+    """Whether ``path`` exists (and may be replaced: ``force``, a regular file no one is writing); OutputExistsError
+    if it may not be. :func:`create` checks this again, exclusively: call it first only to refuse at once, before
+    a command's imports and loading (a second sweep onto one results file stops in a fraction of a second).
+
+    Raises
+    ------
+    OutputExistsError — as :func:`create`. OSError — ``path`` cannot be looked at (``filename`` set).
+    """
+    path = Path(path)
+    try:
+        st = os.lstat(path)
+    except FileNotFoundError:
+        return False
+    except OSError as e:  # a name too long, a folder we may not look into
+        raise OSError(e.errno, e.strerror, str(path)) from None
+    if stat.S_ISDIR(st.st_mode) or (stat.S_ISLNK(st.st_mode) and path.is_dir()):
+        raise OutputExistsError(f"{path}: is a folder, not a file")
+    if not force:
+        raise OutputExistsError(f"{path}: the {what} exists (use --force to overwrite it)")
+    if not (stat.S_ISREG(st.st_mode) or stat.S_ISLNK(st.st_mode)):
+        raise OutputExistsError(f"{path}: not a regular file (a device, pipe or socket): it cannot be the {what}")
+    if stat.S_ISREG(st.st_mode) and _locked(path):
+        raise OutputExistsError(f"{path}: another command is writing this {what} right now (even --force does not "
+                                f"take it from it); wait for it, or use another name")
+    return True
 
 
 def _locked(path: Path) -> bool:

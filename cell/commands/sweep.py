@@ -95,6 +95,10 @@ def format_summary(result) -> str:
 
 
 def run(args) -> int:
+    if args.output:  # a second sweep onto one results file stops here, before the imports and the job's loading
+        from ..output_files import refuse_early
+
+        refuse_early(args.output, args.force, "results file")
     from ..log import interrupts_between_records
     from ..run.runner import DEFAULT_JOB
     from ..sweep import run_sweep
