@@ -264,3 +264,34 @@ def test_standard_output_on_a_full_device(tmp_path):
         assert proc.returncode == 1, (argv, proc.stderr)
         assert proc.stderr.splitlines() == ["cell: cannot write to standard output (No space left on device): the "
                                             "output is cut short"], (argv, proc.stderr)
+
+
+@pytest.mark.parametrize("moment", ["header written", "flusher started"])
+def test_a_signal_while_the_log_is_created_leaves_no_file(tmp_path, monkeypatch, moment):
+    """A Ctrl-C the instant the log's header reaches the disk (the file then holds bytes, but nothing of the run):
+    no file is left — neither a header-only file nor an unclosed one — and the interrupt still stops the run."""
+    import threading
+
+    from cell.log import writer
+    from cell.run.runner import RunOptions, run_job
+
+    out = tmp_path / "created.mcap"
+    if moment == "header written":
+        real = writer.Writer.start
+
+        def start(self, *a, **k):
+            real(self, *a, **k)
+            assert out.stat().st_size > 0
+            signal.raise_signal(signal.SIGINT)
+        monkeypatch.setattr(writer.Writer, "start", start)
+    else:
+        real = threading.Thread.start
+
+        def start(self):
+            real(self)
+            if self.name == "mcap-flush":
+                signal.raise_signal(signal.SIGINT)
+        monkeypatch.setattr(threading.Thread, "start", start)
+    with pytest.raises(KeyboardInterrupt), interrupts_between_records():
+        run_job(JOB, out, RunOptions(images=False))
+    assert not out.exists()

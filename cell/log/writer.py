@@ -152,6 +152,20 @@ class McapLog:
             fd = create(self.path, force, "log")
         except OutputExistsError as e:
             raise LogExistsError(str(e)) from None
+        try:
+            self._start(fd, flush_interval_s, chunk_size)
+        except BaseException:  # a signal while it starts (outside a protected stretch): no file holding nothing
+            if not getattr(self, "closed", False):
+                self.closed = True
+                if getattr(self, "_stop", None) is not None:
+                    self._stop.set()
+                os.close(fd)
+                self.path.unlink(missing_ok=True)
+            raise
+
+    def _start(self, fd: int, flush_interval_s: float, chunk_size: int) -> None:
+        """The writer on the new file ``fd``, its header written, the flusher started."""
+        self._stop = None
         self._disk = _Disk(fd)
         self._writer = Writer(self._disk, chunk_size=chunk_size, compression=CompressionType.ZSTD, enable_data_crcs=True)
         self.failure: str | None = None  # where the log is cut, once the machine refused a write

@@ -23,6 +23,7 @@ from pathlib import Path
 from cell.blas import one_blas_thread
 from cell.log import LogExistsError, LogWriteError, McapLog
 from cell.plan import reset_caches
+from cell.signals import protected
 from cell.task.files.errors import CellInputError
 
 from .emit import RunLogger
@@ -73,23 +74,30 @@ def _run_job(job_path, out, options: RunOptions, force: bool, progress, command_
     t_load = time.perf_counter() - wall0
     out = _log_path(out, job.name, force)
     images = options.images if options.images is not None else len(job.feed) <= IMAGE_GOALS
-    log = _open_log(out, force)
-    logger = RunLogger(log, None, images)
-    stages = _Stages(job, options, log, logger, progress, wall0, t_load)
+    log, started = None, False
     try:
-        _start_log(log, job, out, options, images, command_line)
-        result = stages.run(str(out))
-    except LogWriteError:  # the disk is full (or the like): the verdicts so far, the log as far as it went
-        result = stages.so_far(str(out))
-    except BaseException as err:
-        if not isinstance(err, KeyboardInterrupt):
-            try:
-                logger.event("error", "run", f"the run failed: {type(err).__name__}: {err}")
-            except Exception:
-                pass
-        raise
+        with protected():  # a signal while the log is created lands after ``log`` is set, inside this try
+            log = _open_log(out, force)
+        logger = RunLogger(log, None, images)
+        stages = _Stages(job, options, log, logger, progress, wall0, t_load)
+        try:
+            started = True
+            _start_log(log, job, out, options, images, command_line)
+            result = stages.run(str(out))
+        except LogWriteError:  # the disk is full (or the like): the verdicts so far, the log as far as it went
+            result = stages.so_far(str(out))
+        except BaseException as err:
+            if not isinstance(err, KeyboardInterrupt):
+                try:
+                    logger.event("error", "run", f"the run failed: {type(err).__name__}: {err}")
+                except Exception:
+                    pass
+            raise
     finally:
-        log.close()
+        if log is not None:
+            log.close()
+            if not started:  # stopped before the log held anything: no file at all rather than an empty log
+                out.unlink(missing_ok=True)
     return dataclasses.replace(result, timing=dataclasses.replace(result.timing, total=time.perf_counter() - wall0),
                                log_error=log.failure)
 
