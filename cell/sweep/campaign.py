@@ -111,12 +111,14 @@ def run_sweep(job_path, samples: int, ranges: tuple[Range, ...], *, results_path
         from .scheduler import probe
 
         probe(scheduler)  # a scheduler that does not answer: said before the compile, not after it
+    out = None
     try:
-        fd = create(path, force, "results file")  # now, not after the compile: a second sweep onto it stops here
-    except OutputExistsError as e:
-        raise CellInputError(str(e)) from None
-    out = _Results(fd, path)
-    try:
+        with protected():  # a signal meanwhile lands once ``out`` is set, inside this try (which removes the file)
+            try:
+                fd = create(path, force, "results file")  # now, not after the compile: a second sweep stops here
+            except OutputExistsError as e:
+                raise CellInputError(str(e)) from None
+            out = _Results(fd, path)
         workers = workers or min(2, os.cpu_count() or 1)
         progress("stage", text=f"compiling {job.name}")
         reset_caches()  # the same goals whatever this process solved before
@@ -142,7 +144,8 @@ def run_sweep(job_path, samples: int, ranges: tuple[Range, ...], *, results_path
                 if cluster is not None:
                     cluster.close()
     except BaseException:
-        out.close(keep=out.samples > 0)  # a sweep stopped before its first sample leaves no file
+        if out is not None:
+            out.close(keep=out.samples > 0)  # a sweep stopped before its first sample leaves no file
         raise
     out.close(keep=True)
     return summary
