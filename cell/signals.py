@@ -10,7 +10,9 @@ The entry point (:mod:`cell.__main__`) calls :func:`install` first thing, before
   command finishes what it opened (the log's summary, the results so far) and then exits 130 — never inside a
   :func:`protected` stretch (a log record, a library call that must not be cut), where it waits for the
   stretch's end. A second signal while the first is being handled ends the process at once.
-- **After** :func:`done`: the process exits at once, silently, with the result it has.
+- **After** :func:`done`: the process exits at once, silently, with the result it has. Once the last exit hook
+  has run, the signals are ignored for the interpreter's last microseconds: its finalization would restore the
+  default handlers, and a SIGTERM there ended a finished run with -15 instead of its result.
 
 Imports are protected stretches too (``builtins.__import__`` is wrapped while installed): trimesh imports its
 optional dependencies inside ``try: ... except BaseException``, so a ``KeyboardInterrupt`` raised while it
@@ -26,6 +28,7 @@ This module imports nothing of ``cell`` and nothing outside the standard library
 
 from __future__ import annotations
 
+import atexit
 import builtins
 import os
 import signal
@@ -59,6 +62,7 @@ def install() -> None:
         signal.signal(sig, _on_signal)
     builtins.__import__ = _protected_import
     os.register_at_fork(after_in_child=_forget_in_child)
+    atexit.register(_at_the_very_end)  # registered first, so it runs last of the exit hooks
     _s.installed = True
     if hasattr(signal, "pthread_sigmask"):  # a parent that blocked them until now (to hand them over): delivered here
         signal.pthread_sigmask(signal.SIG_UNBLOCK, SIGNALS)
@@ -154,6 +158,14 @@ def _protected_import(name, globals=None, locals=None, fromlist=(), level=0):
         _s.protected -= 1
         if _s.protected == 0 and _s.pending:
             _deliver()
+
+
+def _at_the_very_end() -> None:
+    """The exit hooks have run: nothing is left to stop, and the interpreter's finalization is about to put the
+    default handlers back (a signal then would end the process by the signal, not with its result): ignore them."""
+    if _s.installed and threading.get_ident() == _MAIN:
+        for sig in SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
 
 
 def _forget_in_child() -> None:

@@ -93,11 +93,9 @@ def test_killed_at_random_moments_the_log_is_always_readable(tmp_path, capsys):
             assert returncode in (-signal.SIGKILL, 0)
             cut_short += not is_finished(out)
         else:
-            # 130: interrupted and finished the log; 0: done before the signal; -sig: it came while the process was
-            # exiting after the run (its handlers gone), the log already finished
-            assert returncode in (0, 130, -sig), stderr
-            if returncode != -sig:
-                assert "Traceback" not in stderr, stderr
+            # 130: interrupted and finished the log; 0: done before the signal (the handlers stay to the end: never -sig)
+            assert returncode in (0, 130), stderr
+            assert "Traceback" not in stderr, stderr
             interrupted += returncode == 130
             assert is_finished(out) and read_summary(out) is not None  # finished: summary and indexes
             assert len(messages) == read_summary(out).statistics.message_count
@@ -295,3 +293,19 @@ def test_a_signal_while_the_log_is_created_leaves_no_file(tmp_path, monkeypatch,
     with pytest.raises(KeyboardInterrupt), interrupts_between_records():
         run_job(JOB, out, RunOptions(images=False))
     assert not out.exists()
+
+
+def test_a_signal_after_the_command_is_done_exits_with_its_result(tmp_path):
+    """Once the exit code is known, a late SIGTERM or SIGINT — while the exit hooks run (a slow one here), or in the
+    interpreter's last instants — ends the process with that code, at once: not -15, not 130, not ignored."""
+    code = ("import atexit, os, signal, sys, time\nfrom cell import signals\nsignals.install()\n"
+            "atexit.register(lambda: (print('hooks', flush=True), time.sleep(60)))  # runs before cell's last hook\n"
+            "signals.done(1)\nsys.exit(1)\n")
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        assert proc.stdout.readline() == "hooks\n"  # in the slow exit hook now
+        started = time.monotonic()
+        proc.send_signal(sig)
+        _, err = proc.communicate(timeout=120)
+        assert proc.returncode == 1 and err == "", (sig, proc.returncode, err)
+        assert time.monotonic() - started < 50  # at once, not after the hook's 60 s (bound far from any busy machine)
