@@ -1156,3 +1156,25 @@ def test_every_case_of_the_issue_is_one_line_under_a_memory_and_time_limit(proje
     finally:
         silent.close()
         http.close()
+
+
+@pytest.mark.slow
+def test_every_numeric_field_at_a_billion_is_validated_cleanly_under_the_limits(project, limited):
+    """Every numeric field of the shipped files, one at a time, at the largest number a file may hold (10⁹; whole
+    numbers 2⁶²) — where the hangs and allocations of issue 17 were: `cell validate` refuses it in lines at files or
+    accepts it, within 2 GB and 30 s of CPU, never a traceback. (The property test above runs what validates.)"""
+    accepted = []
+    for kind, path in NUMERIC_FIELDS:
+        was = S.get(VALID[kind], path)
+        value = 2**62 if isinstance(was, int) else 1e9
+        file = fresh(project, FOLDER[kind])
+        file.write_text(S.dump(S.replaced(VALID[kind], path, value))[0])
+        checked = file if kind in ("job", "ranges") else _paper_job_using(project, kind, file)
+        code, out, err = limited(["validate", str(checked)], project)
+        _clean(code, err, (path, value))
+        if code == 0:
+            accepted.append(S.format_path(path))
+        else:
+            problems = [line for line in (out + err).splitlines() if not line.startswith("cell validate: ")]
+            assert problems and all(line.startswith(str(project)) for line in problems), (path, out, err)
+    assert len(accepted) < len(NUMERIC_FIELDS) / 4, accepted  # most fields have a limit far below 10⁹
