@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from .common import EXIT_FAILED, EXIT_OK
+from .common import EXIT_FAILED, EXIT_OK, add_strict
 
 
 def add_parser(sub) -> None:
@@ -14,6 +14,7 @@ def add_parser(sub) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object (SI units, radians)")
     p.add_argument("--no-cache", action="store_true",
                    help="compile from scratch, without reading or writing the compile cache (.cell-cache/ in the project)")
+    add_strict(p)
     p.set_defaults(run=run)
 
 

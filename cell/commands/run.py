@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import sys
 
-from .common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, seed
+from .common import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, add_strict, seed
 
 
 
@@ -19,6 +19,7 @@ def add_parser(sub) -> None:
     p.add_argument("--force", action="store_true", help="overwrite an existing log")
     p.add_argument("--no-cache", action="store_true",
                    help="compile from scratch, without reading or writing the compile cache (.cell-cache/ in the project)")
+    add_strict(p)
     p.set_defaults(run=run)
 
 
@@ -36,6 +37,9 @@ def run(args) -> int:
         print(json.dumps(result.to_dict(), allow_nan=False, ensure_ascii=False))
     else:
         print(format_table(result))
+    if result.log_error:
+        print(f"cell run: {result.log}: {result.log_error}; the run stopped there", file=sys.stderr)
+        return EXIT_FAILED
     if result.interrupted:
         print(f"cell run: interrupted; the log {result.log} holds the run so far", file=sys.stderr)
         return EXIT_INTERRUPTED

@@ -15,9 +15,9 @@ from __future__ import annotations
 from pathlib import Path
 from types import MappingProxyType
 
-from cell.limits import MAX_BODIES, MAX_NESTS
 import numpy as np
 
+from cell.limits import MAX_BODIES, MAX_NESTS
 from cell.model import RestingGeometry, resting_geometry
 from cell.model.support import offered, stable_poses
 
@@ -25,10 +25,11 @@ from .axes import PERPENDICULAR_TOL_DEG, R_AP, direction, show
 from .errors import CellInputError, message, referred
 from .marked_yaml import FieldPath
 from .mesh import mesh_from_file, shape_mesh
+from .decompose import convex_pieces
 from .nominal import arm_model
 from .paths import resolve_below, resolve_reference
-from .decompose import convex_pieces
 from .pieces import DecompositionError, Pieces
+from .plausibility import marker_problems, warn_layout
 from .read import PathLike, load_file
 from .schema import LayoutFile, PartFile, RestingPose
 from .schema_ranges import DEFAULT_RANGES, Range, RangesFile
@@ -84,7 +85,11 @@ def load_part(path: PathLike | None = None) -> PartSpec:
         raise CellInputError(errors)
     part = part.model_copy(update={"resting_poses": tuple(poses)})
     pieces = _pieces(source, part, mesh, marks)
-    return PartSpec(part, Path(path), mesh, MappingProxyType(resting), marks, pieces)
+    spec = PartSpec(part, Path(path), mesh, MappingProxyType(resting), marks, pieces)
+    problems = marker_problems(spec)  # markers the camera could not measure the part by
+    if problems:
+        raise CellInputError(problems)
+    return spec
 
 
 def _on_a_face(mesh, pose: RestingPose) -> tuple[RestingPose, str | None]:
@@ -136,6 +141,7 @@ def read_layout(path: PathLike | None = None) -> LayoutSpec:
     spec = LayoutSpec(loaded.data, Path(path), loaded.marks)
     _within_counts(spec)  # before the geometry checks, which look at every nest and every pair of bodies
     arm_model(spec)  # the model's own invariants, reported now rather than at planning time
+    warn_layout(spec)  # valid but implausible values: warnings (errors with --strict)
     return spec
 
 
@@ -192,6 +198,8 @@ def load_ranges(path: PathLike | None = None) -> tuple[Range, ...]:
     """The ranges a sweep draws from: the defaults, changed by ``path`` (None: the defaults)."""
     if path is None:
         return DEFAULT_RANGES
-    table = load_file(path, RangesFile).data.ranges
-    return tuple(r if getattr(table, r.name) is None else Range(r.name, getattr(table, r.name).low, getattr(table, r.name).high, r.doc)
+    loaded = load_file(path, RangesFile)
+    table = loaded.data.ranges
+    return tuple(r if getattr(table, r.name) is None else
+                 Range(r.name, getattr(table, r.name).low, getattr(table, r.name).high, r.doc, loaded.source, loaded.marks)
                  for r in DEFAULT_RANGES)
