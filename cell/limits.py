@@ -35,6 +35,7 @@ MIN_GRAVITY_MPS2, MAX_GRAVITY_MPS2 = 0.01, 100.0  # from a small moon to 10 g: b
 # --- the simulated plant: what one trial may cost (steps per trial = its longest duration / the time step)
 MAX_TRIAL_STEPS = 100_000  # ~2 s and ~40 MB a trial (22 µs and ~400 B a step); the paper cell's trials take 2,600-3,500
 LONGEST_MOTION_S = 2.0  # the longest planned motion: 20 B-spline segments of at most 0.1 s (cell.plan.nlp)
+LOADING_PRESS_S = 0.02  # the carrier presses the part onto the plate this long before it lets go (cell.sim.loading)
 LONGEST_FLIGHT_S = 2.0  # the longest flight a plan may have (cell.model's flight_time_max)
 IDEAL_LANDING_S = 0.1  # what an ideal capture simulates after the flight (cell.run.orchestrate's IDEAL_SETTLE_S)
 MAX_SOLVER_ITERATIONS = 1_000  # contact solver iterations per step (PyBullet's default: 50; each one costs per step)

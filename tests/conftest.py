@@ -129,6 +129,17 @@ def session_compile_cache(tmp_path_factory):
     patch.undo()
 
 
+@pytest.fixture(scope="module", autouse=True)
+def module_compile_cache(tmp_path_factory, session_compile_cache):
+    """Each test module's fixtures compile through a cache of the module's own, empty at its start: a module fixture
+    never reuses goal entries another module's fixtures wrote (the same nest aimed at by two jobs), which would agree
+    with a fresh compile only to ~1e-9, not bit for bit."""
+    patch = pytest.MonkeyPatch()
+    patch.setenv("CELL_CACHE_DIR", str(tmp_path_factory.mktemp("cell-cache-module")))
+    yield
+    patch.undo()
+
+
 @pytest.fixture(autouse=True)
 def own_compile_cache(tmp_path_factory, monkeypatch):
     """Every test compiles through a compile cache of its own, empty at its start (``cell compile`` and ``cell run``

@@ -568,6 +568,7 @@ def test_the_entry_point_too(project):
     ("layout", ("plant", "time_step_ms"), 1e-9, "plant steps"),
     ("layout", ("landing", "settle_ms"), 1e9, "plant steps"),
     ("layout", ("plant", "camera", "window_end_ms"), 1e6, "plant steps"),
+    ("layout", ("plant", "stoppers", "outer_clearance_mm"), 1e5, "loading a part would take up to 806,770 plant steps"),
     ("layout", ("plant", "solver_iterations"), 10**12, "must be <= 1000"),
     ("layout", ("arm", "plate", "length_mm"), 1e7, "lengths in a workcell are at most 100000 mm"),
     ("layout", ("arm", "theta_dot_max_deg_s"), 1e9, "at most 100 m/s"),
@@ -587,6 +588,23 @@ def test_sizes_durations_and_counts_beyond_what_the_cell_can_do(project, capsys,
         line = problem_line(argv, code, out, err)
         assert line.startswith(f"{file}:{S.line_of(lines, at)}:") and f": {S.format_path(at)}: " in line and says in line, line
         no_output_left(argv)
+
+
+def test_loading_steps_name_the_key_that_makes_a_loading_too_long():
+    """Steps per loading = the carrier's path bound / its speed + press + settling, over the time step: the paper
+    cell's loading fits; a slow carrier, a long settling or a stopper far out is refused at its key."""
+    from cell.task.files.schema_plant import Plant, loading_steps_problem
+
+    def problem(**loading):
+        stoppers = loading.pop("stoppers", {})
+        plant = Plant.model_validate({"loading": loading, "stoppers": stoppers})
+        return loading_steps_problem(plant, belt_end_from_pivot_mm=450.0, plate_length_mm=400.0, stopper_height_mm=2.0)
+
+    assert problem() is None
+    assert problem(carrier_speed_mm_s=1e-3)[0] == ("plant", "loading", "carrier_speed_mm_s")
+    assert problem(settle_ms=1e9)[0] == ("plant", "loading", "settle_ms")
+    at, says = problem(stoppers={"outer_clearance_mm": 1e5})
+    assert at == ("plant", "stoppers", "outer_clearance_mm") and "plant steps" in says and "at most 100,000" in says
 
 
 def test_trial_steps_name_the_duration_that_makes_a_trial_too_long():

@@ -212,6 +212,8 @@ PHASE_COLOURS = {"wait": "#d9d9d9", "load": "#8da0cb", "carry": "#66c2a5", "thro
 
 def timeline(plt, data):
     """A Gantt chart of the run: per part, its teach trials, then its production cycle by phase."""
+    import numpy as np
+
     orders = sorted(set(data["cycles"]) | set(data["teach"]))[:MAX_REPORT_PANELS * 5]
     fig, ax = plt.subplots(figsize=(12, 1.0 + 0.35 * max(len(orders), 1)))
     for row, order in enumerate(orders):

@@ -40,6 +40,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from cell.limits import LOADING_PRESS_S
 from cell.model import frames
 from cell.model.forms import features
 
@@ -51,7 +52,7 @@ from .world import ARM, PLATE_MARGIN, World, pybullet
 # at its place it presses it onto the plate (PRESS_DEPTH_M into it, at most PRESS_FORCE × its weight) for PRESS_S, so
 # that the contact carries the part before it is let go. Let go touching but unloaded, the part slid 1.6-2 mm down the
 # plate at -45° (the contact's first impulse popped it off); dropped from 0.5 mm, 0.6 mm.
-CARRY_FORCE, PRESS_FORCE, PRESS_DEPTH_M, PRESS_S = 20.0, 2.0, 2e-4, 0.02
+CARRY_FORCE, PRESS_FORCE, PRESS_DEPTH_M, PRESS_S = 20.0, 2.0, 2e-4, LOADING_PRESS_S
 EDGE_GAP_M = 1e-3  # a part waiting at the belt's end stops this short of its edge
 
 

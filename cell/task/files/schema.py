@@ -25,7 +25,7 @@ from .fields import (FieldError, FileModel, Name, Number, Positive, Text, exactl
                      raise_all, unique_names)
 from .schema_cell import Conveyor, Fixture, Landing, Obstacle, Pallet
 from .schema_job import JobFile
-from .schema_plant import Plant, trial_steps_problem
+from .schema_plant import Plant, loading_steps_problem, trial_steps_problem
 from .schema_ranges import RangesFile
 from .schema_shapes import HShape, TShape
 
@@ -305,6 +305,10 @@ class LayoutFile(FileModel):
     @model_validator(mode="after")
     def _trials_within_the_limit(self) -> LayoutFile:
         problem = trial_steps_problem(self.plant, self.landing.settle_ms if self.capture == "physics" else None)
+        if problem is None and self.conveyor is not None:
+            end = self.conveyor.end
+            problem = loading_steps_problem(self.plant, math.hypot(end.x_mm, end.y_mm), self.arm.plate.length_mm,
+                                            self.arm.stoppers.height_mm)
         if problem is not None:
             raise FieldError(*problem)
         return self

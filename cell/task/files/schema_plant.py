@@ -11,7 +11,7 @@ from typing import Annotated
 
 from pydantic import Field, Strict, model_validator
 
-from cell.limits import IDEAL_LANDING_S, LONGEST_FLIGHT_S, LONGEST_MOTION_S, MAX_SOLVER_ITERATIONS, MAX_TRIAL_STEPS
+from cell.limits import IDEAL_LANDING_S, LOADING_PRESS_S, LONGEST_FLIGHT_S, LONGEST_MOTION_S, MAX_SOLVER_ITERATIONS, MAX_TRIAL_STEPS
 
 from .fields import FieldError, FileModel, Number, format_number as _num
 
@@ -187,3 +187,30 @@ def trial_steps_problem(plant: Plant, landing_settle_ms: float | None) -> tuple[
              f"up to {_num(max(after_learning, LONGEST_FLIGHT_S + landing))} s after the release"]
     return blamed, (f"a trial would take up to {steps:,} plant steps ({', '.join(parts)}, at {_num(plant.time_step_ms)} ms "
                     f"a step); at most {MAX_TRIAL_STEPS:,} (see docs/input_limits.md)")
+
+
+def loading_steps_problem(plant: Plant, belt_end_from_pivot_mm: float, plate_length_mm: float,
+                          stopper_height_mm: float) -> tuple[tuple, str] | None:
+    """(field path in the layout, message) when loading a part would take more than MAX_TRIAL_STEPS plant steps.
+
+    The carrier's path (:func:`cell.sim.loading.carrier_path`) is bounded by the layout: from the belt's end to the
+    pivot, out beyond the plate's tip (its outer end, or the outer stopper beyond it) and back in to the part's place,
+    plus its lifts; then it presses the part down (LOADING_PRESS_S) and the part settles. The message names the key
+    that moved furthest from its default toward a longer loading.
+    """
+    lo, st = plant.loading, plant.stoppers
+    reach_mm = plate_length_mm + st.inner_clearance_mm + st.outer_clearance_mm + 2 * st.thickness_mm
+    path_mm = belt_end_from_pivot_mm + 2 * reach_mm + 4 * (stopper_height_mm + lo.lift_mm + lo.drop_mm)
+    seconds = path_mm / lo.carrier_speed_mm_s + LOADING_PRESS_S + lo.settle_ms / 1e3
+    steps = math.ceil(seconds / (plant.time_step_ms / 1e3))
+    if steps <= MAX_TRIAL_STEPS:
+        return None
+    moved = {("plant", "loading", "carrier_speed_mm_s"): _default(PlantLoading, "carrier_speed_mm_s") / lo.carrier_speed_mm_s,
+             ("plant", "loading", "settle_ms"): lo.settle_ms / _default(PlantLoading, "settle_ms"),
+             ("plant", "stoppers", "inner_clearance_mm"): st.inner_clearance_mm / _default(PlantStoppers, "inner_clearance_mm"),
+             ("plant", "stoppers", "outer_clearance_mm"): st.outer_clearance_mm / _default(PlantStoppers, "outer_clearance_mm"),
+             ("plant", "time_step_ms"): _default(Plant, "time_step_ms") / plant.time_step_ms}
+    blamed = max(moved, key=moved.get)
+    return blamed, (f"loading a part would take up to {steps:,} plant steps (a carrier path of up to {path_mm:,.0f} mm at "
+                    f"{_num(lo.carrier_speed_mm_s)} mm/s, then {_num(lo.settle_ms)} ms settling, at "
+                    f"{_num(plant.time_step_ms)} ms a step); at most {MAX_TRIAL_STEPS:,} (see docs/input_limits.md)")
