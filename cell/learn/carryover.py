@@ -202,8 +202,9 @@ class CorrectionModel:
     def points(self) -> int:
         return len(self._X)
 
-    def add(self, virtual, measured, measured_std=None) -> None:
-        """A measured throw: planned for ``virtual``, measured at ``measured`` (with ``measured_std``, (4,) each).
+    def add(self, virtual, measured, measured_std=None, goal=None) -> None:
+        """A measured throw: planned for ``virtual``, measured at ``measured`` (with ``measured_std``, (4,) each);
+        ``goal``, what it was thrown for, is not used (the interface of :class:`~cell.learn.local_linear.LocalLinearModel`).
 
         The prediction takes it at once; the hyperparameters are fitted again by :meth:`fit`.
         """

@@ -2,9 +2,11 @@
 
 For each goal in turn (a cell's teach phase), :func:`teach`
 
-1. predicts the correction at the goal from every throw measured so far
-   (:class:`~cell.learn.carryover.CorrectionModel`): the first virtual goal
-   ẑ_0 = z_d + c̄(z_d) and how far its throw may land from z_d (σ);
+1. predicts the correction at the goal from the throws measured so far
+   near it (:class:`~cell.learn.local_linear.LocalLinearModel`): the first
+   virtual goal ẑ_0 = z_d + c̄(z_d) and how far its throw may land from z_d
+   (σ, as far as the model's own predictions of the goals taught near this
+   one, each left out in turn, say it can be trusted);
 2. when enough goals have been taught (``min_goals``) and the prediction
    lands within ``placement`` at ``k_sigma`` σ in every component, throws no
    trial at all: the production throw plans ẑ_0;
@@ -33,7 +35,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .carryover import CorrectionModel, Prediction
+from .carryover import Prediction
+from .local_linear import LocalLinearModel
 from .virtual_goal import LearningRun, LearnOptions, TargetTolerance, learn
 
 
@@ -72,9 +75,11 @@ class Teaching:
 class Teacher:
     """The teach phase's memory: the correction model and how many goals it has taught."""
 
-    def __init__(self, options: TeachOptions = TeachOptions(), model: CorrectionModel | None = None):
+    def __init__(self, options: TeachOptions = TeachOptions(), model=None):
+        """``model``: the correction's regression (``add``, ``fit``, ``predict``, ``points``; default a
+        :class:`~cell.learn.local_linear.LocalLinearModel`, or a :class:`~cell.learn.carryover.CorrectionModel`)."""
         self.options = options
-        self.model = model or CorrectionModel(options.learn.tolerance)
+        self.model = model or LocalLinearModel(options.learn.tolerance)
         self.goals_taught = 0
 
     def predict(self, goal) -> Prediction:
@@ -111,9 +116,9 @@ class Teacher:
         """Every clean measured trial of ``run`` into the model, then a fit."""
         for t in run.trials:
             if t.clean:
-                self.add(t.virtual_goal, t.observation.measured, t.observation.measured_std)
+                self.add(t.virtual_goal, t.observation.measured, t.observation.measured_std, goal=run.goal)
         self.model.fit()
 
-    def add(self, virtual, measured, measured_std=None) -> None:
-        """One measured throw (a trial's, or a production throw's)."""
-        self.model.add(virtual, measured, measured_std)
+    def add(self, virtual, measured, measured_std=None, goal=None) -> None:
+        """One measured throw (a trial's, or a production throw's), thrown for ``goal``."""
+        self.model.add(virtual, measured, measured_std, goal=goal)

@@ -479,7 +479,7 @@ class JobRun:
             measured = fit.z.copy()
             measured[2] += 2 * np.pi * np.round((plan.goal[2] - measured[2]) / (2 * np.pi))
             if prod.trial.grasp.state == "held":  # production throws teach the goals after them too
-                self.teacher.add(virtual, measured, fit.z_std)
+                self.teacher.add(virtual, measured, fit.z_std, goal=throw.z_goal)
             first_error = GoalError.between(throw.z_goal, measured) if teaching.skipped else None
         events = _cycle_events(goal, "production", prod.trial, load, landing)
         log.throw(order=goal.order, label="production", part=throw.part, body=throw.body, model=throw.model, plan=plan,

@@ -1,0 +1,197 @@
+"""The correction over the goal as a locally weighted linear regression, and a calibration of its uncertainty.
+
+What the virtual goal corrects changes smoothly with the release while the
+arm throws the same way, and abruptly where it starts to throw another way:
+a pallet on the other side of the arm is released with the arm swinging the
+other way, in a third of the time, and its nests need a correction of
+another size and direction (measured on the floor job of
+``tools/bench_run.py``: left of the arm (−40, −14…+17) mm, 4–6°; right of it
+(−27…+5, 50…87) mm, 9–16°, rising steeply between 0.8 and 1 m out and flat
+beyond). A Gaussian process whose hyperparameters are shared by the whole
+cell fits one regime and is sure of itself in the other
+(:class:`~cell.learn.carryover.CorrectionModel`: 2σ 0.2–0.3 of the tolerance
+against 85 mm misses). :class:`LocalLinearModel` predicts the correction at
+a goal from the throws near it only: a linear fit of c = ẑ − z over z
+weighted by a Gaussian of the scaled distance (``bandwidth``), with ridge
+priors on the offset and the slopes, and a variance that grows with the
+weighted residuals of the fit (Cleveland's loess with a Bayesian linear
+model inside: Hastie, Tibshirani & Friedman, §6.1.1).
+
+The bandwidth is chosen by leave-one-goal-out cross-validation (every throw
+made for a goal left out together: repeated throws at one nest say little
+about the next), and the same held-out predictions keep the variance honest
+(:class:`Calibration`): each taught goal records how far the prediction from
+the other goals was from its last throw's correction, in units of that
+prediction's σ, and σ at a new goal is scaled by the root mean square of the
+records near it (weighted by distance, shrunk to 1 with a prior of
+``prior_n`` goals, never below ``floor``). A fit that is sure of itself where
+the cell changes regime is told so by the goals there it could not predict,
+and where the model has no record nearby σ stands as the fit says.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from cell.model import wrap_angle
+
+from .carryover import INPUT_SCALE, Prediction, tolerance_vector
+from .virtual_goal import TargetTolerance
+
+
+@dataclass(frozen=True)
+class LocalLinearOptions:
+    """bandwidths : the Gaussian weight's standard deviations to choose from, in units of ``INPUT_SCALE`` (0.35:
+        ~0.1 m of goal, a pallet's nests; 2.8: the whole cell, a linear trend); :meth:`LocalLinearModel.fit` picks
+        the one whose leave-one-goal-out predictions are best, ``bandwidth`` until there are ``select_after`` goals.
+    offset_prior, slope_prior : × the tolerance — the ridge priors' standard deviations of the correction and of
+        its slope per unit of ``INPUT_SCALE`` (weak: the data decide).
+    noise_floor : × the tolerance — what a throw repeats to, beyond the camera's own error, per point.
+    """
+
+    bandwidths: tuple[float, ...] = (0.25, 0.35, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8)
+    bandwidth: float = 0.7
+    select_after: int = 3
+    offset_prior: float = 20.0
+    slope_prior: float = 20.0
+    noise_floor: float = 0.3
+
+
+class LocalLinearModel:
+    """The correction c(z) = ẑ − z from every measured throw: a weighted local linear fit per component at each goal.
+
+    The same interface as :class:`~cell.learn.carryover.CorrectionModel` (``add``, ``fit``, ``predict``, ``points``).
+    """
+
+    def __init__(self, tolerance: TargetTolerance = TargetTolerance(), options: LocalLinearOptions = LocalLinearOptions(),
+                 calibration: CalibrationOptions | None = None):
+        self.tol = tolerance_vector(tolerance)
+        self.options = options
+        self._phi_ref: float | None = None
+        self._X: list[np.ndarray] = []
+        self._c: list[np.ndarray] = []
+        self._var: list[np.ndarray] = []
+        self._group: list[int] = []
+        self._groups: dict[tuple, int] = {}
+        self.bandwidth = options.bandwidth
+        self.calibration = Calibration(calibration or CalibrationOptions())
+
+    @property
+    def points(self) -> int:
+        return len(self._X)
+
+    def _input(self, z: np.ndarray) -> np.ndarray:
+        """Scaled, φ on one branch about the first point's (goals 350° and 10° apart by 20°, not 340°)."""
+        z = np.asarray(z, float).copy()
+        if self._phi_ref is None:
+            self._phi_ref = float(z[2])
+        z[2] = self._phi_ref + wrap_angle(z[2] - self._phi_ref)
+        return z / INPUT_SCALE
+
+    def add(self, virtual, measured, measured_std=None, goal=None) -> None:
+        """A measured throw: planned for ``virtual``, measured at ``measured`` (with ``measured_std``, (4,) each),
+        thrown for ``goal`` (what the bandwidth's cross-validation leaves out together; None: a goal of its own)."""
+        v, z = np.asarray(virtual, float), np.asarray(measured, float)
+        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(z))):
+            return
+        c = v - z
+        c[2] = wrap_angle(c[2])
+        std = np.zeros(4) if measured_std is None else np.nan_to_num(np.asarray(measured_std, float), nan=0.0)
+        self._X.append(self._input(z))
+        self._c.append(c)
+        self._var.append(std**2)
+        key = (len(self._groups),) if goal is None else tuple(np.round(np.asarray(goal, float), 9))
+        self._group.append(self._groups.setdefault(key, len(self._groups)))
+
+    def fit(self) -> None:
+        """The bandwidth whose leave-one-goal-out predictions of each goal's last throw are best (in tolerances)."""
+        groups = sorted(set(self._group))
+        if len(groups) < max(self.options.select_after, 2):
+            return
+        X, C, V, G = np.array(self._X), np.array(self._c), np.array(self._var), np.array(self._group)
+        scores = []
+        for h in self.options.bandwidths:
+            errors = []
+            for g in groups:
+                out = G == g
+                last = np.flatnonzero(out)[-1]  # the goal's last throw: on target when its learning converged
+                mean, _ = self._fit(X[~out] - X[last], C[~out], V[~out], h)
+                errors.append(np.minimum(np.abs(mean - C[last]) / self.tol, 10.0))
+            scores.append(float(np.mean(np.square(errors))))
+        self.bandwidth = self.options.bandwidths[int(np.argmin(scores))]
+        self.calibration = Calibration(self.calibration.options)
+        for g in groups:  # how far off each goal's prediction is with the others only, in its own σ
+            out = G == g
+            last = np.flatnonzero(out)[-1]
+            mean, std = self._fit(X[~out] - X[last], C[~out], V[~out], self.bandwidth)
+            error = mean - C[last]
+            error[2] = wrap_angle(error[2])
+            self.calibration.record(X[last] * INPUT_SCALE, error, std)
+
+    def predict(self, goal) -> Prediction:
+        """The correction at ``goal`` z_d (4,): the local fit's offset and its standard deviation."""
+        g = np.asarray(goal, float)
+        o = self.options
+        if not self._X:
+            return Prediction(g.copy(), np.zeros(4), o.offset_prior * self.tol, 0)
+        X = np.array(self._X) - self._input(g)  # (n, 4): about the goal, so the offset is the prediction
+        mean, std = self._fit(X, np.array(self._c), np.array(self._var), self.bandwidth)
+        return Prediction(g.copy(), mean, std * self.calibration.factor(self._input(g) * INPUT_SCALE), self.points)
+
+    def _fit(self, X: np.ndarray, C: np.ndarray, V: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """(mean, std) (4,) of the correction at the origin of ``X`` (n, 4), from the corrections ``C`` and their
+        measurement variances ``V`` (n, 4), with the bandwidth ``h``."""
+        o = self.options
+        w = np.exp(-0.5 * np.sum(X**2, axis=1) / h**2)
+        A = np.hstack([np.ones((len(X), 1)), X])  # (n, 5)
+        n_eff = w.sum() ** 2 / max(np.sum(w**2), 1e-300)  # Kish's effective sample size
+        mean, std = np.zeros(4), np.zeros(4)
+        for i, t in enumerate(self.tol):
+            prior = np.diag([(o.offset_prior * t) ** -2] + [(o.slope_prior * t) ** -2] * 4)
+            W = w / ((o.noise_floor * t) ** 2 + V[:, i])
+            M_inv = np.linalg.inv(A.T @ (W[:, None] * A) + prior)
+            beta = M_inv @ (A.T @ (W * C[:, i]))
+            chi2 = float(np.sum(W * (C[:, i] - A @ beta) ** 2))
+            scale = max(1.0, chi2 / max(n_eff - A.shape[1], 1.0))  # residuals beyond the noise widen σ
+            mean[i], std[i] = beta[0], np.sqrt(M_inv[0, 0] * scale)
+        return mean, std
+
+
+@dataclass(frozen=True)
+class CalibrationOptions:
+    """prior_n : goals' worth of belief that σ is right; floor : the smallest factor σ is scaled by; reach : how far
+    a goal's record counts, the standard deviation of a Gaussian weight in units of ``INPUT_SCALE`` (1: 0.3 m)."""
+
+    prior_n: float = 2.0
+    floor: float = 0.5
+    reach: float = 1.0
+
+
+class Calibration:
+    """σ scaled per component by the RMS of the standardised errors of the predictions at the goals already taught
+    near this one (weighted by distance, shrunk to 1 by ``prior_n``): a model that has been right nearby is
+    believed more, one that has missed nearby less, and where it has no record σ stands as predicted."""
+
+    def __init__(self, options: CalibrationOptions = CalibrationOptions()):
+        self.options = options
+        self._goals: list[np.ndarray] = []
+        self._z: list[np.ndarray] = []
+
+    def factor(self, goal) -> np.ndarray:
+        """(4,) what σ at ``goal`` (4,) is multiplied by."""
+        o = self.options
+        if not self._z:
+            return np.ones(4)
+        d = np.array(self._goals) - np.asarray(goal, float)
+        d[:, 2] = wrap_angle(d[:, 2])
+        w = np.exp(-0.5 * np.sum((d / INPUT_SCALE) ** 2, axis=1) / o.reach**2)
+        z2 = w @ np.square(self._z)
+        return np.maximum(np.sqrt((o.prior_n + z2) / (o.prior_n + w.sum())), o.floor)
+
+    def record(self, goal, error, std) -> None:
+        """A prediction at ``goal`` that was ``error`` (4,) off with the standard deviation ``std`` (4,)."""
+        if np.all(np.asarray(std) > 0):
+            self._goals.append(np.asarray(goal, float).copy())
+            self._z.append(np.asarray(error, float) / std)
