@@ -76,12 +76,15 @@ class CarryOverOptions:
 
 @dataclass(frozen=True)
 class Prediction:
-    """The predicted correction at a goal: ``virtual`` = z_d + mean, ``std`` (4,) its standard deviation, from ``points``."""
+    """The predicted correction at a goal: ``virtual`` = z_d + mean, ``std`` (4,) its standard deviation, from ``points``;
+    ``checked``: how many goals near this one (weighted by distance) the model predicted within tolerance when each
+    was left out (inf: a model that does not say)."""
 
     goal: np.ndarray
     mean: np.ndarray
     std: np.ndarray
     points: int
+    checked: float = float("inf")
 
     @property
     def virtual(self) -> np.ndarray:

@@ -128,17 +128,18 @@ class LocalLinearModel:
             mean, std = self._fit(X[~out] - X[last], C[~out], V[~out], self.bandwidth)
             error = mean - C[last]
             error[2] = wrap_angle(error[2])
-            self.calibration.record(X[last] * INPUT_SCALE, error, std)
+            self.calibration.record(X[last] * INPUT_SCALE, error, std, bool(np.all(np.abs(error) <= self.tol)))
 
     def predict(self, goal) -> Prediction:
         """The correction at ``goal`` z_d (4,): the local fit's offset and its standard deviation."""
         g = np.asarray(goal, float)
         o = self.options
         if not self._X:
-            return Prediction(g.copy(), np.zeros(4), o.offset_prior * self.tol, 0)
+            return Prediction(g.copy(), np.zeros(4), o.offset_prior * self.tol, 0, 0.0)
         X = np.array(self._X) - self._input(g)  # (n, 4): about the goal, so the offset is the prediction
         mean, std = self._fit(X, np.array(self._c), np.array(self._var), self.bandwidth)
-        return Prediction(g.copy(), mean, std * self.calibration.factor(self._input(g) * INPUT_SCALE), self.points)
+        where = self._input(g) * INPUT_SCALE
+        return Prediction(g.copy(), mean, std * self.calibration.factor(where), self.points, self.calibration.checked(where))
 
     def _fit(self, X: np.ndarray, C: np.ndarray, V: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         """(mean, std) (4,) of the correction at the origin of ``X`` (n, 4), from the corrections ``C`` and their
@@ -178,20 +179,30 @@ class Calibration:
         self.options = options
         self._goals: list[np.ndarray] = []
         self._z: list[np.ndarray] = []
+        self._within: list[bool] = []
+
+    def _weights(self, goal) -> np.ndarray:
+        d = np.array(self._goals) - np.asarray(goal, float)
+        d[:, 2] = wrap_angle(d[:, 2])
+        return np.exp(-0.5 * np.sum((d / INPUT_SCALE) ** 2, axis=1) / self.options.reach**2)
+
+    def checked(self, goal) -> float:
+        """How many goals near ``goal`` (weighted by distance) were predicted within tolerance when left out."""
+        return float(self._weights(goal) @ np.array(self._within, float)) if self._z else 0.0
 
     def factor(self, goal) -> np.ndarray:
         """(4,) what σ at ``goal`` (4,) is multiplied by."""
         o = self.options
         if not self._z:
             return np.ones(4)
-        d = np.array(self._goals) - np.asarray(goal, float)
-        d[:, 2] = wrap_angle(d[:, 2])
-        w = np.exp(-0.5 * np.sum((d / INPUT_SCALE) ** 2, axis=1) / o.reach**2)
+        w = self._weights(goal)
         z2 = w @ np.square(self._z)
         return np.maximum(np.sqrt((o.prior_n + z2) / (o.prior_n + w.sum())), o.floor)
 
-    def record(self, goal, error, std) -> None:
-        """A prediction at ``goal`` that was ``error`` (4,) off with the standard deviation ``std`` (4,)."""
+    def record(self, goal, error, std, within: bool) -> None:
+        """A prediction at ``goal`` that was ``error`` (4,) off with the standard deviation ``std`` (4,), ``within``
+        the tolerance or not."""
         if np.all(np.asarray(std) > 0):
             self._goals.append(np.asarray(goal, float).copy())
             self._z.append(np.asarray(error, float) / std)
+            self._within.append(within)

@@ -7,9 +7,13 @@ For each goal in turn (a cell's teach phase), :func:`teach`
    virtual goal ẑ_0 = z_d + c̄(z_d) and how far its throw may land from z_d
    (σ, as far as the model's own predictions of the goals taught near this
    one, each left out in turn, say it can be trusted);
-2. when enough goals have been taught (``min_goals``) and the prediction
-   lands within ``placement`` at ``k_sigma`` σ in every component, throws no
-   trial at all: the production throw plans ẑ_0;
+2. when enough goals have been taught (``min_goals``), the model has
+   predicted enough goals near this one within tolerance when each was left
+   out (``min_checked``: a model is not trusted on a side of the cell where
+   it has not been checked — one nest on a new pallet tells the correction
+   there, not how it changes to the next) and the prediction lands within
+   ``placement`` at ``k_sigma`` σ in every component, throws no trial at
+   all: the production throw plans ẑ_0;
 3. else learns it as the paper does (:func:`~cell.learn.virtual_goal.learn`,
    eqs 26–27, the same tolerance and confirmation) — from ẑ_0 when the
    prediction is informative there (within ``start_ratio`` × ``placement``
@@ -48,6 +52,7 @@ class TeachOptions:
     placement: TargetTolerance = TargetTolerance(2.5e-3, float(np.radians(1.0)), 0.05)
     k_sigma: float = 2.0
     min_goals: int = 3
+    min_checked: float = 2.0  # goals near this one (weighted) the model predicted within tolerance, left out
     start_ratio: float = 4.0
     predict: bool = True  # False: every goal learned from z_d, as in the paper
 
@@ -87,7 +92,8 @@ class Teacher:
 
     def needs_trials(self, prediction: Prediction) -> bool:
         o = self.options
-        return not o.predict or self.goals_taught < o.min_goals or not prediction.within(o.placement, o.k_sigma)
+        return (not o.predict or self.goals_taught < o.min_goals or prediction.checked < o.min_checked
+                or not prediction.within(o.placement, o.k_sigma))
 
     def informative(self, prediction: Prediction) -> bool:
         """The prediction says enough at this goal to start learning from it."""
