@@ -63,15 +63,17 @@ The production cell (issue 16; measured 2026-12-17, ``--sizes 27``, 2 cores shar
 (3 parts in 2 periods and a cycle), sustainable 43.8/min (mean cycle 1.37 s: load 0.50–0.51, carry 0.25–0.27,
 throw 0.09–0.23, brake 0.02–0.03, return 0.25–0.47 with its wait for the part to clear the arm, settle 0–0.13),
 the arm busy 19 %.
-``sort_27``: 25/27 placed, sustainable 33.2/min (mean cycle 1.81 s), no queue; 2.41 trials per part carried over
-against 4.26 with the paper's learning at every nest (the peer: 0.57×; plan + simulate 0.33×), both placing the
-same 25. Of the 24 nests after the first three, 5 needed no trial and the first throw landed within the placing
-tolerance at 17 % — short of the issue's ≤ 1.5 trials and 80 %. Where it falls short: left of the arm (13 nests)
-the prediction carries (5 of the 10 after the first three taught without a trial, the others' first throws
-1–5 mm off, one more trial each); right of it, from x ≈ 1 m out, the plan's own first throw misses by 84–87 mm
-and 15° (the releases near θ̇_max = 12.57 rad/s: the two outermost nests cannot be planned at all), a
-correction that grows faster than the GP's trend from the nearer nests, whose σ (0.2–0.3 of the tolerance
-there) is overconfident: 2–10 trials each.
+``sort_27``: 25/27 placed, sustainable 33.2/min (mean cycle 1.81 s), no queue. Carried over with
+``cell.learn.local_linear`` (a local linear fit, bandwidth by leave-one-goal-out CV, σ calibrated by the held-out
+goals nearby; measured 2026-12-17): 1.85 trials per part against 4.26 with the paper's learning at every nest, both
+placing the same 25; of the 24 nests after the first three, 1 needed no trial and the first throw landed within the
+placing tolerance at 62 % — left of the arm 10 of 10 (1.23 trials per part), right of it 5 of 14 (2.43). The shared-
+hyperparameter GP before it (``cell.learn.carryover``): 2.41 trials per part, 17 % (left 4 of 10, right 0 of 14),
+5 skips. Still short of the issue's ≤ 1.5 trials and 80 %, on the right: the corrections there are (−27…+5,
+50…87) mm, 9–16° against the left's (−40, −14…+17) mm, 4–6°, and rise steeply 0.8–1 m out (releases near
+θ̇_max = 12.57 rad/s: the two outermost nests cannot be planned at all); the first nest there, and the nests in and
+after the rise whose prediction is honestly uncertain (2σ beyond 4× the tolerance: the first throw starts from z_d
+and misses by ~85 mm), need 3–4 trials each.
 """
 
 from __future__ import annotations
