@@ -159,7 +159,9 @@ class CompileProbe:
         saved = []
 
         def wrap(module, name, slot, count_bodies=False, count=None):
-            fn = getattr(module, name)
+            fn = getattr(module, name, None)
+            if fn is None:  # a step the compiler no longer calls from there (ydot.sweep since the compile cache)
+                return
 
             def probe(*args, **kwargs):
                 t = time.perf_counter()
