@@ -98,6 +98,25 @@ class Prediction:
         return self.points > 0 and self.ratio(tol, k) <= 1.0
 
 
+def scaled_input(z, phi_ref: float | None) -> tuple[np.ndarray, float]:
+    """(z / INPUT_SCALE with φ on the branch within ±π of ``phi_ref``, the reference: ``phi_ref``, or z's own φ if None)."""
+    z = np.asarray(z, float).copy()
+    ref = float(z[2]) if phi_ref is None else phi_ref
+    z[2] = ref + wrap_angle(z[2] - ref)
+    return z / INPUT_SCALE, ref
+
+
+def measured_correction(virtual, measured, measured_std=None):
+    """(z, c = ẑ − z with φ wrapped, the measurement's variance) (4,) each of a measured throw; None when not finite."""
+    v, z = np.asarray(virtual, float), np.asarray(measured, float)
+    if not (np.all(np.isfinite(v)) and np.all(np.isfinite(z))):
+        return None
+    c = v - z
+    c[2] = wrap_angle(c[2])
+    std = np.zeros(4) if measured_std is None else np.nan_to_num(np.asarray(measured_std, float), nan=0.0)
+    return z, c, std**2
+
+
 class _GP:
     """One component: y = f(x) + ε with f ~ GP(0, k), ε ~ N(0, σ_i² + n²) and
 
@@ -211,24 +230,19 @@ class CorrectionModel:
 
         The prediction takes it at once; the hyperparameters are fitted again by :meth:`fit`.
         """
-        v, z = np.asarray(virtual, float), np.asarray(measured, float)
-        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(z))):
+        throw = measured_correction(virtual, measured, measured_std)
+        if throw is None:
             return
-        c = v - z
-        c[2] = wrap_angle(c[2])
-        std = np.zeros(4) if measured_std is None else np.nan_to_num(np.asarray(measured_std, float), nan=0.0)
+        z, c, var = throw
         self._X.append(self._input(z))
         self._c.append(c)
-        self._var.append(std**2)
+        self._var.append(var)
         self._set_data()
 
     def _input(self, z: np.ndarray) -> np.ndarray:
         """The GP's input for a state z: scaled, φ on one branch (goals 350° and 10° apart by 20°, not 340°)."""
-        z = np.asarray(z, float).copy()
-        if self._phi_ref is None:
-            self._phi_ref = float(z[2])
-        z[2] = self._phi_ref + wrap_angle(z[2] - self._phi_ref)
-        return z / INPUT_SCALE
+        x, self._phi_ref = scaled_input(z, self._phi_ref)
+        return x
 
     def _set_data(self) -> None:
         X, C, V = np.array(self._X), np.array(self._c), np.array(self._var)

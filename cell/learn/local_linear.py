@@ -37,7 +37,7 @@ import numpy as np
 
 from cell.model import wrap_angle
 
-from .carryover import INPUT_SCALE, Prediction, tolerance_vector
+from .carryover import INPUT_SCALE, Prediction, measured_correction, scaled_input, tolerance_vector
 from .virtual_goal import TargetTolerance
 
 
@@ -84,24 +84,19 @@ class LocalLinearModel:
 
     def _input(self, z: np.ndarray) -> np.ndarray:
         """Scaled, φ on one branch about the first point's (goals 350° and 10° apart by 20°, not 340°)."""
-        z = np.asarray(z, float).copy()
-        if self._phi_ref is None:
-            self._phi_ref = float(z[2])
-        z[2] = self._phi_ref + wrap_angle(z[2] - self._phi_ref)
-        return z / INPUT_SCALE
+        x, self._phi_ref = scaled_input(z, self._phi_ref)
+        return x
 
     def add(self, virtual, measured, measured_std=None, goal=None) -> None:
         """A measured throw: planned for ``virtual``, measured at ``measured`` (with ``measured_std``, (4,) each),
         thrown for ``goal`` (what the bandwidth's cross-validation leaves out together; None: a goal of its own)."""
-        v, z = np.asarray(virtual, float), np.asarray(measured, float)
-        if not (np.all(np.isfinite(v)) and np.all(np.isfinite(z))):
+        throw = measured_correction(virtual, measured, measured_std)
+        if throw is None:
             return
-        c = v - z
-        c[2] = wrap_angle(c[2])
-        std = np.zeros(4) if measured_std is None else np.nan_to_num(np.asarray(measured_std, float), nan=0.0)
+        z, c, var = throw
         self._X.append(self._input(z))
         self._c.append(c)
-        self._var.append(std**2)
+        self._var.append(var)
         key = (len(self._groups),) if goal is None else tuple(np.round(np.asarray(goal, float), 9))
         self._group.append(self._groups.setdefault(key, len(self._groups)))
 
