@@ -2,12 +2,18 @@
 
 For each goal in turn (a cell's teach phase), :func:`teach`
 
-1. predicts the correction at the goal from every throw measured so far
-   (:class:`~cell.learn.carryover.CorrectionModel`): the first virtual goal
-   ẑ_0 = z_d + c̄(z_d) and how far its throw may land from z_d (σ);
-2. when enough goals have been taught (``min_goals``) and the prediction
-   lands within ``placement`` at ``k_sigma`` σ in every component, throws no
-   trial at all: the production throw plans ẑ_0;
+1. predicts the correction at the goal from the throws measured so far
+   near it (:class:`~cell.learn.local_linear.LocalLinearModel`): the first
+   virtual goal ẑ_0 = z_d + c̄(z_d) and how far its throw may land from z_d
+   (σ, as far as the model's own predictions of the goals taught near this
+   one, each left out in turn, say it can be trusted);
+2. when enough goals have been taught (``min_goals``), the model has
+   predicted enough goals near this one within tolerance when each was left
+   out (``min_checked``: a model is not trusted on a side of the cell where
+   it has not been checked — one nest on a new pallet tells the correction
+   there, not how it changes to the next) and the prediction lands within
+   ``placement`` at ``k_sigma`` σ in every component, throws no trial at
+   all: the production throw plans ẑ_0;
 3. else learns it as the paper does (:func:`~cell.learn.virtual_goal.learn`,
    eqs 26–27, the same tolerance and confirmation) — from ẑ_0 when the
    prediction is informative there (within ``start_ratio`` × ``placement``
@@ -33,7 +39,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .carryover import CorrectionModel, Prediction
+from .carryover import Prediction
+from .local_linear import LocalLinearModel
 from .virtual_goal import LearningRun, LearnOptions, TargetTolerance, learn
 
 
@@ -45,6 +52,7 @@ class TeachOptions:
     placement: TargetTolerance = TargetTolerance(2.5e-3, float(np.radians(1.0)), 0.05)
     k_sigma: float = 2.0
     min_goals: int = 3
+    min_checked: float = 2.0  # goals near this one (weighted) the model predicted within tolerance, left out
     start_ratio: float = 4.0
     predict: bool = True  # False: every goal learned from z_d, as in the paper
 
@@ -72,9 +80,11 @@ class Teaching:
 class Teacher:
     """The teach phase's memory: the correction model and how many goals it has taught."""
 
-    def __init__(self, options: TeachOptions = TeachOptions(), model: CorrectionModel | None = None):
+    def __init__(self, options: TeachOptions = TeachOptions(), model=None):
+        """``model``: the correction's regression (``add``, ``fit``, ``predict``, ``points``; default a
+        :class:`~cell.learn.local_linear.LocalLinearModel`, or a :class:`~cell.learn.carryover.CorrectionModel`)."""
         self.options = options
-        self.model = model or CorrectionModel(options.learn.tolerance)
+        self.model = model or LocalLinearModel(options.learn.tolerance)
         self.goals_taught = 0
 
     def predict(self, goal) -> Prediction:
@@ -82,7 +92,8 @@ class Teacher:
 
     def needs_trials(self, prediction: Prediction) -> bool:
         o = self.options
-        return not o.predict or self.goals_taught < o.min_goals or not prediction.within(o.placement, o.k_sigma)
+        return (not o.predict or self.goals_taught < o.min_goals or prediction.checked < o.min_checked
+                or not prediction.within(o.placement, o.k_sigma))
 
     def informative(self, prediction: Prediction) -> bool:
         """The prediction says enough at this goal to start learning from it."""
@@ -111,9 +122,9 @@ class Teacher:
         """Every clean measured trial of ``run`` into the model, then a fit."""
         for t in run.trials:
             if t.clean:
-                self.add(t.virtual_goal, t.observation.measured, t.observation.measured_std)
+                self.add(t.virtual_goal, t.observation.measured, t.observation.measured_std, goal=run.goal)
         self.model.fit()
 
-    def add(self, virtual, measured, measured_std=None) -> None:
-        """One measured throw (a trial's, or a production throw's)."""
-        self.model.add(virtual, measured, measured_std)
+    def add(self, virtual, measured, measured_std=None, goal=None) -> None:
+        """One measured throw (a trial's, or a production throw's), thrown for ``goal``."""
+        self.model.add(virtual, measured, measured_std, goal=goal)
