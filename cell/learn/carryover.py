@@ -117,6 +117,37 @@ def measured_correction(virtual, measured, measured_std=None):
     return z, c, std**2
 
 
+class ThrowPoints:
+    """The measured throws a carry-over model learns from: inputs ``_X`` (scaled goals, φ on one branch about the
+    first point's: goals 350° and 10° are 20° apart, not 340°), corrections ``_c`` and their measurements'
+    variances ``_var``, (4,) each."""
+
+    def _init_points(self) -> None:
+        self._phi_ref: float | None = None
+        self._X: list[np.ndarray] = []
+        self._c: list[np.ndarray] = []
+        self._var: list[np.ndarray] = []
+
+    @property
+    def points(self) -> int:
+        return len(self._X)
+
+    def _input(self, z: np.ndarray) -> np.ndarray:
+        x, self._phi_ref = scaled_input(z, self._phi_ref)
+        return x
+
+    def _add_throw(self, virtual, measured, measured_std=None) -> bool:
+        """Take a measured throw's point; False (nothing taken) when it has no finite measurement."""
+        throw = measured_correction(virtual, measured, measured_std)
+        if throw is None:
+            return False
+        z, c, var = throw
+        self._X.append(self._input(z))
+        self._c.append(c)
+        self._var.append(var)
+        return True
+
+
 class _GP:
     """One component: y = f(x) + ε with f ~ GP(0, k), ε ~ N(0, σ_i² + n²) and
 
@@ -205,7 +236,7 @@ class _GP:
         self._factor()
 
 
-class CorrectionModel:
+class CorrectionModel(ThrowPoints):
     """The correction c(z) = ẑ − z learned from every measured throw, one GP per component."""
 
     def __init__(self, tolerance: TargetTolerance = TargetTolerance(), options: CarryOverOptions = CarryOverOptions()):
@@ -213,16 +244,9 @@ class CorrectionModel:
         self.options = options
         self._gps = [_GP(options.offset_prior * t, options.trend_prior * t, options.spread_prior * t, np.ones(4),
                          options.nugget_prior * t) for t in self.tol]
-        self._phi_ref: float | None = None  # inputs' φ are taken within ±π of the first point's
-        self._X: list[np.ndarray] = []
-        self._c: list[np.ndarray] = []
-        self._var: list[np.ndarray] = []
+        self._init_points()
         self._rng = np.random.default_rng(options.seed)
         self._fitted_at = 0  # points at the last fit
-
-    @property
-    def points(self) -> int:
-        return len(self._X)
 
     def add(self, virtual, measured, measured_std=None, goal=None) -> None:
         """A measured throw: planned for ``virtual``, measured at ``measured`` (with ``measured_std``, (4,) each);
@@ -230,19 +254,8 @@ class CorrectionModel:
 
         The prediction takes it at once; the hyperparameters are fitted again by :meth:`fit`.
         """
-        throw = measured_correction(virtual, measured, measured_std)
-        if throw is None:
-            return
-        z, c, var = throw
-        self._X.append(self._input(z))
-        self._c.append(c)
-        self._var.append(var)
-        self._set_data()
-
-    def _input(self, z: np.ndarray) -> np.ndarray:
-        """The GP's input for a state z: scaled, φ on one branch (goals 350° and 10° apart by 20°, not 340°)."""
-        x, self._phi_ref = scaled_input(z, self._phi_ref)
-        return x
+        if self._add_throw(virtual, measured, measured_std):
+            self._set_data()
 
     def _set_data(self) -> None:
         X, C, V = np.array(self._X), np.array(self._c), np.array(self._var)

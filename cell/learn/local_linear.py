@@ -37,7 +37,7 @@ import numpy as np
 
 from cell.model import wrap_angle
 
-from .carryover import INPUT_SCALE, Prediction, measured_correction, scaled_input, tolerance_vector
+from .carryover import INPUT_SCALE, Prediction, ThrowPoints, tolerance_vector
 from .virtual_goal import TargetTolerance
 
 
@@ -59,7 +59,7 @@ class LocalLinearOptions:
     noise_floor: float = 0.3
 
 
-class LocalLinearModel:
+class LocalLinearModel(ThrowPoints):
     """The correction c(z) = ẑ − z from every measured throw: a weighted local linear fit per component at each goal.
 
     The same interface as :class:`~cell.learn.carryover.CorrectionModel` (``add``, ``fit``, ``predict``, ``points``).
@@ -69,34 +69,17 @@ class LocalLinearModel:
                  calibration: CalibrationOptions | None = None):
         self.tol = tolerance_vector(tolerance)
         self.options = options
-        self._phi_ref: float | None = None
-        self._X: list[np.ndarray] = []
-        self._c: list[np.ndarray] = []
-        self._var: list[np.ndarray] = []
+        self._init_points()
         self._group: list[int] = []
         self._groups: dict[tuple, int] = {}
         self.bandwidth = options.bandwidth
         self.calibration = Calibration(calibration or CalibrationOptions())
 
-    @property
-    def points(self) -> int:
-        return len(self._X)
-
-    def _input(self, z: np.ndarray) -> np.ndarray:
-        """Scaled, φ on one branch about the first point's (goals 350° and 10° apart by 20°, not 340°)."""
-        x, self._phi_ref = scaled_input(z, self._phi_ref)
-        return x
-
     def add(self, virtual, measured, measured_std=None, goal=None) -> None:
         """A measured throw: planned for ``virtual``, measured at ``measured`` (with ``measured_std``, (4,) each),
         thrown for ``goal`` (what the bandwidth's cross-validation leaves out together; None: a goal of its own)."""
-        throw = measured_correction(virtual, measured, measured_std)
-        if throw is None:
+        if not self._add_throw(virtual, measured, measured_std):
             return
-        z, c, var = throw
-        self._X.append(self._input(z))
-        self._c.append(c)
-        self._var.append(var)
         key = (len(self._groups),) if goal is None else tuple(np.round(np.asarray(goal, float), 9))
         self._group.append(self._groups.setdefault(key, len(self._groups)))
 
