@@ -14,7 +14,7 @@ import jsonschema
 import numpy as np
 import pytest
 
-from cell.learn import LearnOptions, learn
+from cell.learn import LearnOptions, StopReason, learn
 from cell.learn import issues as K
 from cell.learn.faults import FaultyPlanner, InjectedPlannerError, PlannerFault, with_faults
 from cell.log.read import iter_log
@@ -129,11 +129,15 @@ def test_learning_that_diverges_stops_and_keeps_the_best_trial():
 
 
 def test_a_lost_grasp_is_kept_for_eq_27_but_never_counted_as_on_target():
-    run = learn(hand_model(), PAPER_GOAL, AffinePlant(grasp="slipped"), fake_plan, LearnOptions(max_trials=4))
+    run = learn(hand_model(), PAPER_GOAL, AffinePlant(grasp="slipped"), fake_plan, LearnOptions(max_trials=4, grasp_lost_after=5))
     assert not run.converged and len(run.trials) == 4
     np.testing.assert_allclose(run.trials[1].virtual_goal, PAPER_GOAL - BIAS)  # the step was taken from it
     assert all("not counted as on target" in t.note and not t.clean for t in run.trials)
     assert "grasp was lost in trials 1, 2, 3, 4" in run.reason
+    # by default learning stops once the grasp gave way twice in a row: no virtual goal learns a throw it does not hold
+    run = learn(hand_model(), PAPER_GOAL, AffinePlant(grasp="slipped"), fake_plan, LearnOptions(max_trials=4))
+    assert run.stop is StopReason.GRASP_LOST and len(run.trials) == 2 and "2 trials in a row (slipped)" in run.reason
+    np.testing.assert_allclose(run.trials[1].virtual_goal, PAPER_GOAL - BIAS)
 
 
 # --------------------------------------------------------------------------- 3. the camera: drops and outliers
@@ -376,8 +380,8 @@ def test_a_slipping_part_in_a_job_is_a_reported_fault(paper_job, tmp_path):
     learning = log["/learning"]
     assert all(t["grasp"] == "slipped" and not t["on_target"] for t in learning if "measured" in t)
     assert any("grasp_lost: slipped" in e for e in _events(log))
-    # the virtual goals this plant asks for run out of reach: halved, reported, then learning stops
-    assert K.VIRTUAL_GOAL_UNREACHABLE in kinds_seen
+    # the grasp gave way twice in a row: learning stops there, and the outcome says why
+    assert "the grasp was lost in 2 trials in a row (slipped)" in outcome.reason and len(learning) == 2
 
 
 @pytest.mark.slow

@@ -40,7 +40,7 @@ from scipy import linalg, optimize
 
 from cell.model import wrap_angle
 
-from .virtual_goal import TargetTolerance
+from .virtual_goal import TargetTolerance, tolerance_scale
 
 # what the inputs vary over in a cell: the prior length scales (and the unit the fit works in)
 INPUT_SCALE = np.array([0.3, 0.3, 0.5, 1.0])  # m, m, rad, m/s
@@ -49,9 +49,7 @@ MAX_ITERATIONS = 60  # of L-BFGS-B per start (a warm start converges in far fewe
 REFIT_GROWTH = 1.25  # the hyperparameters are fitted again once the points have grown by this factor
 
 
-def tolerance_vector(tol: TargetTolerance) -> np.ndarray:
-    """(4,) the learning tolerance per component of z: x and y share the position's norm."""
-    return np.array([tol.position_m / np.sqrt(2.0), tol.position_m / np.sqrt(2.0), tol.phi_rad, tol.ydot_mps])
+tolerance_vector = tolerance_scale  # (4,) the learning tolerance per component of z: x and y share the position's norm
 
 
 @dataclass(frozen=True)

@@ -54,6 +54,8 @@ class TeachOptions:
     min_goals: int = 3
     min_checked: float = 2.0  # goals near this one (weighted) the model predicted within tolerance, left out
     start_ratio: float = 4.0
+    repeat_records: int = 3  # confirming throws seen before a hit well within tolerance goes unconfirmed
+    significance: float = 2.0  # σ beyond which an uncertain prediction's correction is started from (when certified)
     predict: bool = True  # False: every goal learned from z_d, as in the paper
 
 
@@ -66,6 +68,8 @@ class Teaching:
     start: np.ndarray
     run: LearningRun | None
     plan: object = None  # the predicted virtual goal's plan when no trial was thrown (production throws it)
+    started: str = "goal"  # where the first virtual goal came from: "prediction", "uncertain prediction", "goal"
+    note: str = ""  # why an uncertain prediction was not started from (its flight not clear, out of reach)
 
     @property
     def skipped(self) -> bool:
@@ -86,6 +90,7 @@ class Teacher:
         self.options = options
         self.model = model or LocalLinearModel(options.learn.tolerance)
         self.goals_taught = 0
+        self.repeats: list[float] = []  # each confirming throw's error / the tolerance (GoalError.ratio)
 
     def predict(self, goal) -> Prediction:
         return self.model.predict(np.asarray(goal, float))
@@ -100,31 +105,76 @@ class Teacher:
         o = self.options
         return o.predict and prediction.points > 0 and prediction.ratio(o.placement, o.k_sigma) <= o.start_ratio
 
-    def teach(self, model, goal, thrower, planner) -> Teaching:
-        """Teach ``goal`` (z_d, (4,)) with ``thrower`` and ``planner`` (as :func:`learn` takes them)."""
+    def significant(self, prediction: Prediction) -> bool:
+        """The predicted correction is beyond ``significance`` σ in some component: the goal's own plan would miss."""
+        o = self.options
+        return o.predict and prediction.points > 0 and bool(
+            np.any(np.abs(prediction.mean) > o.significance * np.maximum(prediction.std, 1e-12)))
+
+    def teach(self, model, goal, thrower, planner, certify=None) -> Teaching:
+        """Teach ``goal`` (z_d, (4,)) with ``thrower`` and ``planner`` (as :func:`learn` takes them).
+
+        ``certify``: plan → None when its planned flight clears the cell, else why not (None: no certifier, and no
+        start from an uncertain prediction)."""
         z = np.asarray(goal, float)
         pred = self.predict(z)
-        start = pred.virtual if self.informative(pred) else z.copy()
+        planner = _Remembered(planner)  # the start's plan, made to certify it, is the first trial's
+        informative = self.informative(pred)
+        start, started, note = (pred.virtual, "prediction", "") if informative else (z.copy(), "goal", "")
         skip = not self.needs_trials(pred)
         self.goals_taught += 1
         if skip:
             plan = planner(model, start)
             if plan.feasible:
-                return Teaching(z, pred, start, None, plan)
-        options = self.options.learn
-        if self.informative(pred):  # the prediction vouches for the first throw on target: no confirmation needed
+                return Teaching(z, pred, start, None, plan, "prediction")
+        if not informative and certify is not None and self.significant(pred):
+            try:
+                plan = planner(model, pred.virtual)
+                note = f"out of reach ({plan.reason})" if not plan.feasible else certify(plan)
+            except Exception as err:  # noqa: BLE001 (a planner that breaks here breaks the trial as it would)
+                note = f"the planner failed: {err}"
+            if not note:
+                start, started = pred.virtual, "uncertain prediction"
+        options = dataclasses.replace(self.options.learn, confirm_within=self.confirm_within())
+        if informative:  # the prediction vouches for the first throw on target: no confirmation needed
             options = dataclasses.replace(options, confirm_trials=0)
         run = learn(model, z, thrower, planner, options, start=start)
         self.observe(run)
-        return Teaching(z, pred, start, run)
+        return Teaching(z, pred, start, run, started=started, note=note or "")
+
+    def confirm_within(self) -> float:
+        """The share of the tolerance within which a hit needs no confirmation (0: every hit is confirmed)."""
+        o = self.options
+        if not o.predict or len(self.repeats) < o.repeat_records:  # the paper's learning confirms every hit
+            return 0.0
+        return max(0.0, 1.0 - o.k_sigma * float(np.sqrt(np.mean(np.square(self.repeats)))))
 
     def observe(self, run: LearningRun) -> None:
-        """Every clean measured trial of ``run`` into the model, then a fit."""
+        """Every clean measured trial of ``run`` into the model, then a fit; how far each confirmation landed."""
         for t in run.trials:
             if t.clean:
                 self.add(t.virtual_goal, t.observation.measured, t.observation.measured_std, goal=run.goal)
+        tol = run.options.tolerance
+        for hit, after in zip(run.trials, run.trials[1:]):
+            if hit.clean and hit.error_measured.within(tol) and after.error_measured is not None:
+                self.repeats.append(after.error_measured.ratio(tol) if after.clean else np.inf)
         self.model.fit()
 
     def add(self, virtual, measured, measured_std=None, goal=None) -> None:
         """One measured throw (a trial's, or a production throw's), thrown for ``goal``."""
         self.model.add(virtual, measured, measured_std, goal=goal)
+
+
+class _Remembered:
+    """A planner that returns the plan it made last for the same virtual goal (the start's, certified, is thrown)."""
+
+    def __init__(self, planner):
+        self.planner, self.last = planner, None
+
+    def __call__(self, model, z):
+        z = np.asarray(z, float)
+        if self.last is not None and self.last[0] is model and np.array_equal(self.last[1], z):
+            return self.last[2]
+        plan = self.planner(model, z)
+        self.last = (model, z.copy(), plan)
+        return plan

@@ -18,11 +18,25 @@ and each leaves an :class:`~cell.learn.issues.Issue` on its trial:
 - a step after which the error grew halves the gain (down to 1/16); when it grew
   on ``diverge_after`` trials in a row to ``diverge_factor`` × the best error
   so far, learning stops ("diverged: ..."); the caller keeps the best trial;
+- eq (27) with K = I assumes the plant moves the landing one for one with the
+  virtual goal. Where it answers more steeply — the floor job's nest
+  floor_8[2]: a step of (2.5, 2.8) mm, 0.53° moved the landing by (5.0,
+  5.5) mm, 1.04°, so every step overshot by as much as it corrected and the
+  error flipped sign at the same size, trial after trial, never growing
+  enough to halve the gain — the step is scaled by the plant's measured
+  response along it (a secant, in units of the tolerance: how far the error
+  moved over how far the virtual goal did): K ← K / ρ when ρ > 1, never above
+  the configured gain nor below 1/16 of it (a plant answering less than one
+  for one keeps the paper's gain: raising it on noise would overshoot);
 - a throw in which the part slipped, rolled or lifted on the arm before the
   release is *kept* for eq (27) — the camera measured where that plan really
   went, and in a repeatable plant dropping it would only replay the same plan —
   but it never counts as on target: an outcome that hangs on the grasp giving
-  way is not a learned throw;
+  way is not a learned throw; when the grasp gave way in ``grasp_lost_after``
+  trials in a row, at different virtual goals, learning stops ("the grasp
+  was lost ..."): no virtual goal learns a throw the plate does not hold
+  (the floor job's two outermost nests: the part slid on the plate in every
+  throw planned for them, at 11.8–12.3 rad/s, below θ̇_max);
 - a throw the camera could not measure ends learning ("no measurement").
 
 The learner sees only the measurement. The truth an :class:`Observation` may
@@ -91,6 +105,11 @@ class GoalError:
         return self.ratio(tol) <= 1.0
 
 
+def tolerance_scale(tol: TargetTolerance) -> np.ndarray:
+    """(4,) what one tolerance is per component of z (x and y share the position's norm)."""
+    return np.array([tol.position_m / np.sqrt(2.0), tol.position_m / np.sqrt(2.0), tol.phi_rad, tol.ydot_mps])
+
+
 def error_dict(e: GoalError | None) -> dict | None:
     """A goal error as JSON: {"position_mm", "phi_deg", "ydot_mps"} (the paper's Fig. 7 units); None for none."""
     if e is None:
@@ -142,6 +161,9 @@ class LearnOptions:
     gain : diagonal of K in eq (27), for (x, y, φ, ẏ).
     max_trials : throws at most, confirmations included.
     confirm_trials : throws with the final virtual goal that must also be on target.
+    confirm_within : a throw on target whose error is within this share of the tolerance (its
+        :meth:`GoalError.ratio`) needs no confirming throw (0: every hit is confirmed). The caller sets it
+        from how far confirmations have been seen to land (:mod:`cell.learn.teach`).
     backtracks : halvings of a step whose virtual goal the planner cannot reach.
     diverge_after, diverge_factor : learning has diverged when the measured error grew on
         ``diverge_after`` trials in a row (each already halving the gain) and is ``diverge_factor``
@@ -156,12 +178,17 @@ class LearnOptions:
     backtracks: int = 3
     diverge_after: int = 2
     diverge_factor: float = 2.0
+    grasp_lost_after: int = 2  # trials in a row whose grasp gave way before learning stops
+    secant_min_step: float = 1.0  # × the tolerance: a step smaller than this says too little of the plant to scale K
+    confirm_within: float = 0.0  # a first throw on target within this share of the tolerance needs no confirmation
 
     def __post_init__(self) -> None:
         if len(self.gain) != 4 or not all(0 < k <= 2 for k in self.gain):
             raise ValueError("gain must be four numbers in (0, 2]")
         if self.max_trials < 1 or self.confirm_trials < 0 or self.backtracks < 0:
             raise ValueError("max_trials >= 1, confirm_trials >= 0 and backtracks >= 0 are required")
+        if self.grasp_lost_after < 1:
+            raise ValueError("grasp_lost_after >= 1 is required")
         if self.diverge_after < 1 or self.diverge_factor < 1:
             raise ValueError("diverge_after >= 1 and diverge_factor >= 1 are required")
 
@@ -192,6 +219,7 @@ class StopReason(str, Enum):
     CANNOT_PLAN = "cannot_plan"  # the goal, or a virtual goal even after halving the step, has no plan
     NO_MEASUREMENT = "no_measurement"  # the camera could not measure a throw
     DIVERGED = "diverged"  # the error grew trial after trial
+    GRASP_LOST = "grasp_lost"  # the part slipped, rolled or lifted on the arm trial after trial
     MAX_TRIALS = "max_trials"  # not on target within the trials allowed
 
 
@@ -251,11 +279,14 @@ class _Learner:
         self.gain = np.asarray(options.gain, float)
         self.virtual = goal.copy()
         self.step = np.zeros(4)
+        self.step_gain = self.gain.copy()
         self.trials: list[Trial] = []
         self.on_target_since: int | None = None
         self.previous_ratio = np.inf
         self.best_ratio, self.best_trial = np.inf, 0
         self.growth = 0  # trials in a row after which the measured error grew
+        self.lost = 0  # trials in a row whose grasp gave way
+        self.last_error: np.ndarray | None = None  # the previous trial's measured error (4,), for the secant
 
     def run(self) -> LearningRun:
         for j in range(1, self.options.max_trials + 1):
@@ -298,10 +329,25 @@ class _Learner:
         self.previous_ratio = ratio
         if ratio < self.best_ratio:
             self.best_ratio, self.best_trial = ratio, j
+        self.scale_gain_by_response(e.vector, trial.clean)
         # eq (27), also while confirming: each confirmation throw refines the goal a little more
-        self.step = self.gain * e.vector
+        self.step, self.step_gain = self.gain * e.vector, self.gain.copy()
         self.virtual = self.virtual + self.step
         return None
+
+    def scale_gain_by_response(self, error: np.ndarray, clean: bool) -> None:
+        """K / ρ where the plant moved the landing ρ > 1 times as far as the last step moved the virtual goal."""
+        previous, self.last_error = self.last_error, (error.copy() if clean else None)
+        if previous is None or not clean:
+            return
+        scale = tolerance_scale(self.options.tolerance)
+        step = self.step / scale  # the last step, in tolerances
+        if np.linalg.norm(step) < self.options.secant_min_step:
+            return
+        rho = float((previous - error) / scale @ step / (step @ step))  # the landing's move along the step, per unit
+        if rho > 1.0:  # from the gain that step was taken with (a halving for the error's growth is subsumed)
+            floor = np.asarray(self.options.gain) / 16
+            self.gain = np.clip(self.step_gain / rho, floor, np.asarray(self.options.gain))
 
     def plan_virtual_goal(self, j: int) -> tuple[PlanResult, str, list[Issue]]:
         """The plan of the virtual goal; a step whose virtual goal the planner cannot reach is halved (up to
@@ -321,9 +367,12 @@ class _Learner:
 
     def on_target(self, trial: Trial) -> LearningRun | None:
         self.on_target_since = self.on_target_since or trial.index
-        self.growth = 0
-        self.trials.append(replace(trial, note=trial.note or "on target"))
-        if trial.index - self.on_target_since >= self.options.confirm_trials:
+        self.growth = self.lost = 0
+        within = self.options.confirm_within
+        sure = within > 0 and trial.index == self.on_target_since and trial.error_measured.ratio(self.options.tolerance) <= within
+        note = trial.note or ("on target" + ("; well within: no confirmation needed" if sure else ""))
+        self.trials.append(replace(trial, note=note))
+        if sure or trial.index - self.on_target_since >= self.options.confirm_trials:
             return self.end(StopReason.ON_TARGET, "on target", since=self.on_target_since)
         return None
 
@@ -339,6 +388,11 @@ class _Learner:
         grasp = trial.observation.grasp
         lost = "" if grasp == "held" else f"grasp lost before release ({grasp}): measured, not counted as on target"
         self.trials.append(replace(trial, note=_join(note, lost)))
+        self.lost = self.lost + 1 if grasp != "held" else 0
+        if self.lost >= self.options.grasp_lost_after:
+            states = sorted({t.observation.grasp for t in self.trials[-self.lost:]})
+            return self.end(StopReason.GRASP_LOST, f"the grasp was lost in {self.lost} trials in a row ({', '.join(states)}): "
+                                                   "the part does not stay on the plate in the throws planned for this goal")
         if self.growth >= self.options.diverge_after and ratio >= self.options.diverge_factor * self.best_ratio:
             detail = (f"the measured error grew on {self.growth} trials in a row, to {ratio:.1f}× the tolerance "
                       f"(best {self.best_ratio:.1f}× at trial {self.best_trial})")

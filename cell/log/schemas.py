@@ -139,6 +139,8 @@ _DETAILS = _obj({
                     ("misloaded", "offset_mm", "along_mm", "off_mm", "turned_deg", "detail"),
                     "where the loading from the conveyor left the part on the plate"),
     "teach": _obj({"trials": _int(), "skipped": _BOOL, "predicted_from": _int("measured throws the prediction rests on"),
+                   "started": _str("where the first virtual goal came from (an uncertain prediction: its flight certified "
+                                   "clear of the cell)", enum=["prediction", "uncertain prediction", "goal"]),
                    "correction": _STATE, "correction_std": _STATE, "first_error": _ERROR},
                   ("trials", "skipped", "predicted_from"),
                   "how the goal was taught: the correction predicted from the goals before it (ẑ_0 = z_d + correction), "

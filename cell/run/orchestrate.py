@@ -56,6 +56,7 @@ from cell.task.files.nominal import throw_model
 from cell.task.files.units import MM, MS
 
 from . import scene3d
+from .certify import FlightCertifier
 from .conveyor import ConveyorSpec, Queue, arrival_times, waiting_pose
 from .cycle import CycleRunner, CycleTimes, MotionFailed
 from .emit import BeltView
@@ -250,7 +251,8 @@ class JobRun:
         try:
             thrower = SimThrower(plant, throw.model, seed=self.options.seed * 100003 + goal.order, cycles=runner)
             try:
-                teaching = self.teacher.teach(throw.model, throw.z_goal, thrower, self._planner(goal))
+                certify = FlightCertifier.for_goal(self.job, goal, throw.model)
+                teaching = self.teacher.teach(throw.model, throw.z_goal, thrower, self._planner(goal), certify)
             except MotionFailed as err:
                 self.taught[goal.order] = _Taught(throw, None, self._refused(
                     base, PartFailure.NO_THROW, f"no cycle: {err}", f"no cycle ({err})"))
@@ -264,7 +266,9 @@ class JobRun:
 
     def _log_teaching(self, throw: _Throw, thrower: SimThrower, teaching) -> None:
         goal, p = throw.goal, teaching.prediction
-        said = "no trial needed" if teaching.skipped else f"{teaching.trials} trial(s)"
+        said = "no trial needed" if teaching.skipped else f"{teaching.trials} trial(s) from the {teaching.started}"
+        if teaching.note:
+            said += f" (not from the uncertain prediction: {teaching.note})"
         if p.points:
             said += (f"; predicted from {p.points} throws: correction ({p.mean[0] * 1e3:+.1f}, {p.mean[1] * 1e3:+.1f}) mm, "
                      f"{math.degrees(p.mean[2]):+.2f}°, {p.mean[3]:+.3f} m/s ± ({p.std[0] * 1e3:.1f}, {p.std[1] * 1e3:.1f}) mm, "
@@ -584,7 +588,7 @@ def _load_dict(load) -> dict:
 
 def _teach_dict(teaching, first_error) -> dict:
     p = teaching.prediction
-    out = {"trials": teaching.trials, "skipped": teaching.skipped, "predicted_from": p.points,
+    out = {"trials": teaching.trials, "skipped": teaching.skipped, "started": teaching.started, "predicted_from": p.points,
            "correction": state_dict(p.mean) if p.points else None, "correction_std": state_dict(p.std) if p.points else None}
     if teaching.run is not None and teaching.run.trials and teaching.run.trials[0].error_measured is not None:
         out["first_error"] = error_dict(teaching.run.trials[0].error_measured)
