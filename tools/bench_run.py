@@ -260,13 +260,28 @@ def learning_stats(result, skip_first: int = 3) -> dict:
     n = max(len(result.parts), 1)
     later = max(len(firsts), 1)
     return {"trials_per_part": sum(p.trials for p in result.parts) / n, "skipped": skipped, "later": len(firsts),
-            "first_within": sum(a for a, _ in firsts) / later, "first_within_paper": sum(b for _, b in firsts) / later}
+            "first_within": sum(a for a, _ in firsts) / later, "first_within_paper": sum(b for _, b in firsts) / later,
+            "hits": sum(a for a, _ in firsts), "trials": sum(p.trials for p in result.parts)}
+
+
+def nest_lines(result) -> list[str]:
+    """One line per nest in teaching order: trials, where the first virtual goal came from, the first throw's error,
+    the verdict (or why the part was not placed)."""
+    out = []
+    for p in sorted(result.parts, key=lambda p: p.order):
+        teach = p.details.get("teach") or {}
+        e = teach.get("first_error")
+        first = "—" if e is None else f"{e['position_mm']:5.1f} mm {e['phi_deg']:5.2f}°"
+        started = "no trial needed" if teach.get("skipped") else f"from the {teach.get('started', '—')}"
+        verdict = "placed" if p.success else f"NOT PLACED: {p.reason}"
+        out.append(f"#{p.order:<3} {p.target or '—':<12} {p.trials:>2} trials, {started:<29} first {first:<17} {verdict}")
+    return out
 
 
 def learning_line(label: str, stats: dict) -> str:
-    return (f"{label}: {stats['trials_per_part']:.2f} trials per part; of the {stats['later']} nests after the first three, "
-            f"{stats['skipped']} needed no trial, the first throw within the placing tolerance at "
-            f"{100 * stats['first_within']:.0f} % (within the paper's 2.5 mm, 0.1°, 0.01 m/s at "
+    return (f"{label}: {stats['trials_per_part']:.2f} trials per part ({stats['trials']}); of the {stats['later']} nests "
+            f"after the first three, {stats['skipped']} needed no trial, the first throw within the placing tolerance at "
+            f"{100 * stats['first_within']:.0f} % ({stats['hits']}; within the paper's 2.5 mm, 0.1°, 0.01 m/s at "
             f"{100 * stats['first_within_paper']:.0f} %)")
 
 
@@ -361,11 +376,16 @@ def main() -> int:
                   f"{stats['trials_per_part'] / max(paper['trials_per_part'], 1e-9):.2f}, placed "
                   f"{sum(p.success for p in result.parts)} vs {sum(p.success for p in peer.parts)}, plan + simulate "
                   f"{(result.timing.plan + result.timing.simulate) / max(peer.timing.plan + peer.timing.simulate, 1e-9):.2f}")
-        failed = [p for p in result.parts if not p.success]
-        for p in failed[:8]:
-            print(f"    #{p.order} → {p.target or '—'}: {p.reason}")
-        if len(failed) > 8:
-            print(f"    ... and {len(failed) - 8} more")
+        if n == max(args.sizes):
+            print("    per nest (teaching order):")
+            for line in nest_lines(result):
+                print("      " + line)
+        else:
+            failed = [p for p in result.parts if not p.success]
+            for p in failed[:8]:
+                print(f"    #{p.order} → {p.target or '—'}: {p.reason}")
+            if len(failed) > 8:
+                print(f"    ... and {len(failed) - 8} more")
         sys.stdout.flush()
     if not args.keep:
         shutil.rmtree(folder, ignore_errors=True)

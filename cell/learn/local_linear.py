@@ -17,9 +17,14 @@ priors on the offset and the slopes, and a variance that grows with the
 weighted residuals of the fit (Cleveland's loess with a Bayesian linear
 model inside: Hastie, Tibshirani & Friedman, §6.1.1).
 
-The bandwidth is chosen by leave-one-goal-out cross-validation (every throw
+The bandwidth — and whether the fit is locally linear or locally constant
+(``degrees``) — is chosen by leave-one-goal-out cross-validation (every throw
 made for a goal left out together: repeated throws at one nest say little
-about the next), and the same held-out predictions keep the variance honest
+about the next). A local slope extrapolates a trend one pitch on, and past a
+steep rise it overshoots (the floor job 0.96 m out: +101 mm predicted from
+the rise, +84 mm measured, where the nest before says +81); which of the two
+predicts the cell's own held-out goals better is the data's call. The same
+held-out predictions keep the variance honest
 (:class:`Calibration`): each taught goal records how far the prediction from
 the other goals was from its last throw's correction, in units of that
 prediction's σ, and σ at a new goal is scaled by the root mean square of the
@@ -49,10 +54,12 @@ class LocalLinearOptions:
     offset_prior, slope_prior : × the tolerance — the ridge priors' standard deviations of the correction and of
         its slope per unit of ``INPUT_SCALE`` (weak: the data decide).
     noise_floor : × the tolerance — what a throw repeats to, beyond the camera's own error, per point.
+    degrees : the local polynomial's degrees to choose from with the bandwidth (0: constant, 1: linear).
     """
 
     bandwidths: tuple[float, ...] = (0.25, 0.35, 0.5, 0.7, 1.0, 1.4, 2.0, 2.8)
     bandwidth: float = 0.7
+    degrees: tuple[int, ...] = (0, 1)
     select_after: int = 3
     offset_prior: float = 20.0
     slope_prior: float = 20.0
@@ -73,6 +80,7 @@ class LocalLinearModel(ThrowPoints):
         self._group: list[int] = []
         self._groups: dict[tuple, int] = {}
         self.bandwidth = options.bandwidth
+        self.degree = 1
         self.calibration = Calibration(calibration or CalibrationOptions())
 
     def add(self, virtual, measured, measured_std=None, goal=None) -> None:
@@ -90,20 +98,21 @@ class LocalLinearModel(ThrowPoints):
             return
         X, C, V, G = np.array(self._X), np.array(self._c), np.array(self._var), np.array(self._group)
         scores = []
-        for h in self.options.bandwidths:
+        choices = [(h, d) for d in self.options.degrees for h in self.options.bandwidths]
+        for h, d in choices:
             errors = []
             for g in groups:
                 out = G == g
                 last = np.flatnonzero(out)[-1]  # the goal's last throw: on target when its learning converged
-                mean, _ = self._fit(X[~out] - X[last], C[~out], V[~out], h)
+                mean, _ = self._fit(X[~out] - X[last], C[~out], V[~out], h, d)
                 errors.append(np.minimum(np.abs(mean - C[last]) / self.tol, 10.0))
             scores.append(float(np.mean(np.square(errors))))
-        self.bandwidth = self.options.bandwidths[int(np.argmin(scores))]
+        self.bandwidth, self.degree = choices[int(np.argmin(scores))]
         self.calibration = Calibration(self.calibration.options)
         for g in groups:  # how far off each goal's prediction is with the others only, in its own σ
             out = G == g
             last = np.flatnonzero(out)[-1]
-            mean, std = self._fit(X[~out] - X[last], C[~out], V[~out], self.bandwidth)
+            mean, std = self._fit(X[~out] - X[last], C[~out], V[~out], self.bandwidth, self.degree)
             error = mean - C[last]
             error[2] = wrap_angle(error[2])
             self.calibration.record(X[last] * INPUT_SCALE, error, std, bool(np.all(np.abs(error) <= self.tol)))
@@ -115,20 +124,20 @@ class LocalLinearModel(ThrowPoints):
         if not self._X:
             return Prediction(g.copy(), np.zeros(4), o.offset_prior * self.tol, 0, 0.0)
         X = np.array(self._X) - self._input(g)  # (n, 4): about the goal, so the offset is the prediction
-        mean, std = self._fit(X, np.array(self._c), np.array(self._var), self.bandwidth)
+        mean, std = self._fit(X, np.array(self._c), np.array(self._var), self.bandwidth, self.degree)
         where = self._input(g) * INPUT_SCALE
         return Prediction(g.copy(), mean, std * self.calibration.factor(where), self.points, self.calibration.checked(where))
 
-    def _fit(self, X: np.ndarray, C: np.ndarray, V: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+    def _fit(self, X: np.ndarray, C: np.ndarray, V: np.ndarray, h: float, degree: int = 1) -> tuple[np.ndarray, np.ndarray]:
         """(mean, std) (4,) of the correction at the origin of ``X`` (n, 4), from the corrections ``C`` and their
-        measurement variances ``V`` (n, 4), with the bandwidth ``h``."""
+        measurement variances ``V`` (n, 4), with the bandwidth ``h``, locally constant (``degree`` 0) or linear (1)."""
         o = self.options
         w = np.exp(-0.5 * np.sum(X**2, axis=1) / h**2)
-        A = np.hstack([np.ones((len(X), 1)), X])  # (n, 5)
+        A = np.hstack([np.ones((len(X), 1)), X]) if degree else np.ones((len(X), 1))  # (n, 5) or (n, 1)
         n_eff = w.sum() ** 2 / max(np.sum(w**2), 1e-300)  # Kish's effective sample size
         mean, std = np.zeros(4), np.zeros(4)
         for i, t in enumerate(self.tol):
-            prior = np.diag([(o.offset_prior * t) ** -2] + [(o.slope_prior * t) ** -2] * 4)
+            prior = np.diag([(o.offset_prior * t) ** -2] + [(o.slope_prior * t) ** -2] * (A.shape[1] - 1))
             W = w / ((o.noise_floor * t) ** 2 + V[:, i])
             M_inv = np.linalg.inv(A.T @ (W[:, None] * A) + prior)
             beta = M_inv @ (A.T @ (W * C[:, i]))

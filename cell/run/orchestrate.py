@@ -290,7 +290,8 @@ class JobRun:
         faults = _learning_faults(run)
         best = _production_trial(run)
         not_learned = dict(trials=len(run.trials), faults=tuple(faults),
-                           details={"learning": run.reason, "learned": False, "faults": faults, "camera": _camera_totals(run)})
+                           details={"learning": run.reason, "learned": False, "faults": faults, "camera": _camera_totals(run),
+                                    "teach": _teach_dict(teaching, None)})
         if best is None:
             return self._refused(throw.base, PartFailure.LEARNING_FAILED, f"learning failed: {run.reason}",
                                  f"nothing to throw ({run.reason})", **not_learned)
