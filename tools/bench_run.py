@@ -63,17 +63,20 @@ The production cell (issue 16; measured 2026-12-17, ``--sizes 27``, 2 cores shar
 (3 parts in 2 periods and a cycle), sustainable 43.8/min (mean cycle 1.37 s: load 0.50–0.51, carry 0.25–0.27,
 throw 0.09–0.23, brake 0.02–0.03, return 0.25–0.47 with its wait for the part to clear the arm, settle 0–0.13),
 the arm busy 19 %.
-``sort_27``: 25/27 placed, sustainable 33.2/min (mean cycle 1.81 s), no queue. Carried over with
-``cell.learn.local_linear`` (a local linear fit, bandwidth by leave-one-goal-out CV, σ calibrated by the held-out
-goals nearby; measured 2026-12-17): 1.85 trials per part against 4.26 with the paper's learning at every nest, both
-placing the same 25; of the 24 nests after the first three, 1 needed no trial and the first throw landed within the
-placing tolerance at 62 % — left of the arm 10 of 10 (1.23 trials per part), right of it 5 of 14 (2.43). The shared-
-hyperparameter GP before it (``cell.learn.carryover``): 2.41 trials per part, 17 % (left 4 of 10, right 0 of 14),
-5 skips. Still short of the issue's ≤ 1.5 trials and 80 %, on the right: the corrections there are (−27…+5,
-50…87) mm, 9–16° against the left's (−40, −14…+17) mm, 4–6°, and rise steeply 0.8–1 m out (releases near
-θ̇_max = 12.57 rad/s: the two outermost nests cannot be planned at all); the first nest there, and the nests in and
-after the rise whose prediction is honestly uncertain (2σ beyond 4× the tolerance: the first throw starts from z_d
-and misses by ~85 mm), need 3–4 trials each.
+``sort_27``: 25/27 placed, sustainable 33.1/min (mean cycle 1.81 s), no queue. Carried over (measured 2026-12-17,
+wave 4): 1.44 trials per part (39) against 3.96 (107) with the paper's learning at every nest (×0.36), both placing
+the same 25; of the 24 nests after the first three, 1 needed no trial and the first throw landed within the placing
+tolerance at 67 % (16) — left of the arm 10 of 10, right of it 6 of 14. Before this wave: 1.85 trials per part
+(4.26 for the peer), 62 %. What changed: an uncertain prediction is started from where its correction is
+significant and its planned flight is certified clear of the cell (``cell.run.certify``): the first throws in and
+past the right side's rise miss by 10–21 mm instead of ~85 mm; a hit well within tolerance goes unconfirmed once
+three confirmations have shown a repeat lands (0.1–0.3 mm); learning stops when the grasp gave way twice in a row.
+Still short of the issue's 80 %, on the right: the first nest there cannot be predicted from the left (56 mm), the
+corrections rise 20 mm between 0.80 and 0.88 m out (the nests at the foot of the rise and three in and past it
+miss by 5.5–21 mm: σ says so, 2σ 4–13× the tolerance), and the two outermost nests are not thrown — the part slides
+on the plate in every throw planned for them (the nominal plan and corrected ones, 11.8–12.3 rad/s, below θ̇_max =
+12.57 rad/s: checked by planning the neighbours' learned corrections there; all plannable, all slip on the plant):
+the grasp, not the arm's top speed. The per-nest lines say this nest by nest.
 """
 
 from __future__ import annotations
