@@ -69,10 +69,11 @@ def plane_angle(R: np.ndarray, tol: float = 1e-9) -> float | None:
 
 def convex_hull(points) -> np.ndarray:
     """(k, 2) convex hull of 2-D points, counter-clockwise, collinear points dropped (Andrew's monotone chain)."""
-    pts = np.unique(np.round(np.asarray(points, float), 12), axis=0)
+    # the distinct points in lexicographic order, as plain floats (the hull runs for every ẏ probe, the braked
+    # arm's: a set and a sort of a few tuples are ~10× faster than np.unique(axis=0), with the same points)
+    pts = sorted(set(map(tuple, (np.round(np.asarray(points, float), 12) + 0.0).tolist())))
     if len(pts) < 3:
-        return pts
-    pts = pts.tolist()  # plain floats: the loop below runs for every ẏ probe (the braked arm)
+        return np.array(pts, float).reshape(-1, 2)
 
     def half(seq):
         out: list[list[float]] = []
