@@ -123,12 +123,13 @@ def feasible_at(model: ThrowModel, x: float, y: float, phi: float, ydot: float, 
 
 def ydot_windows(
     model: ThrowModel, x: float, y: float, phi: float, step: float = 0.2, tol: float = 1e-3,
-    options: ConvexOptions = ConvexOptions(), exact: bool = True,
+    options: ConvexOptions = ConvexOptions(), exact: bool = True, hints=(),
 ) -> YdotWindows:
     """Scan ẏ in steps of ``step`` [m/s] over everything the arm can reach, refine the edges to ``tol``.
 
     ``exact``: compute every grid margin now; otherwise only the sign (:func:`feasible_at`), the margins when
-    asked for.
+    asked for. ``hints``: ẏ [m/s] where edges are expected (a neighbouring goal's, say): an edge's bisection
+    looks there first (:func:`~cell.model.bisection.bisect_edge` with a ``guess``), for the same edge.
     """
     limit = reach_speed(model, y)
     n = int(np.floor(limit / step))
@@ -141,8 +142,8 @@ def ydot_windows(
         ok = np.array([feasible_at(model, x, y, phi, float(v), options) for v in grid], bool)
     windows = []
     for start, stop in _runs(ok):
-        lo = grid[start] if start == 0 else _edge(model, x, y, phi, grid[start - 1], grid[start], tol, options)
-        hi = grid[stop - 1] if stop == grid.size else _edge(model, x, y, phi, grid[stop], grid[stop - 1], tol, options)
+        lo = grid[start] if start == 0 else _edge(model, x, y, phi, grid[start - 1], grid[start], tol, options, hints)
+        hi = grid[stop - 1] if stop == grid.size else _edge(model, x, y, phi, grid[stop], grid[stop - 1], tol, options, hints)
         windows.append((float(lo), float(hi)))
     return YdotWindows(x, y, phi, tuple(windows), grid, ok, known, model, options)
 
@@ -153,6 +154,13 @@ def _runs(ok: np.ndarray) -> list[tuple[int, int]]:
     return [(int(a), int(b)) for a, b in zip(edges[::2], edges[1::2])]
 
 
-def _edge(model, x, y, phi, v_out, v_in, tol, options) -> float:
-    """Bisect between an infeasible and a feasible ẏ; returns the feasible end."""
-    return bisect_edge(lambda v: feasible_at(model, x, y, phi, v, options), v_out, v_in, tol)[0]
+def _edge(model, x, y, phi, v_out, v_in, tol, options, hints=()) -> float:
+    """Bisect between an infeasible and a feasible ẏ (from a hint between them, if any); returns the feasible end."""
+    return bisect_edge(lambda v: feasible_at(model, x, y, phi, v, options), v_out, v_in, tol,
+                       guess=hint_between(hints, v_out, v_in))[0]
+
+
+def hint_between(hints, a: float, b: float) -> float | None:
+    """The hint strictly between a and b nearest to their middle (None: none)."""
+    inside = [float(h) for h in hints if min(a, b) < h < max(a, b)]
+    return min(inside, key=lambda h: abs(h - 0.5 * (a + b))) if inside else None

@@ -203,10 +203,11 @@ class _Context:
             self.work[key] = work if work is not None else GoalWork()
         return self.work[key]
 
-    def arm_windows(self, part: PartSpec, pose: str, x: float, y: float, phi: float):
+    def arm_windows(self, part: PartSpec, pose: str, x: float, y: float, phi: float, hints=()):
+        """The planner's ẏ windows of the goal, found once (``hints``: where their edges are expected)."""
         work = self.goal(part, pose, x, y, phi)
         if work.windows is None:
-            work.windows = ydot_windows(self.model(part, pose), x, y, phi, exact=False)
+            work.windows = ydot_windows(self.model(part, pose), x, y, phi, exact=False, hints=hints)
         return work.windows
 
     def plan(self, part: PartSpec, pose: str, goal, ydot: float) -> PlanResult:
@@ -247,14 +248,42 @@ def flying_pieces(part: PartSpec, pose: str) -> tuple[np.ndarray, ...]:
     return project([p - com for p in part_pieces(part)], R_AP(part.pose(pose)))
 
 
-def _windows(ctx: _Context, part, pose, goal, bodies) -> tuple[Prober, GoalWindows]:
+def _windows(ctx: _Context, part, pose, goal, bodies, hints: Hints | None = None) -> tuple[Prober, GoalWindows]:
+    """The goal's ẏ windows among ``bodies``; their edges are looked for first where ``hints`` (a neighbour's)
+    or this goal's windows in the static cell put them (the same edges either way: :func:`.ydot.goal_windows`)."""
     o = ctx.options
     x, y, phi = goal
     work = ctx.goal(part, pose, x, y, phi)
     prober = Prober(ctx.model(part, pose), flying_pieces(part, pose), bodies, x, y, phi, tol=o.probe_tol,
                     arm=ctx.braked_arm(part, pose), releases=work.releases, verdicts=work.book(o.probe_tol))
-    gw = goal_windows(prober, ctx.arm_windows(part, pose, x, y, phi), step=o.ydot_step, edge_tol=o.edge_tol)
+    hints = hints or Hints()
+    clear = hints.clear if work.clear is None else tuple(v for w in work.clear for v in w)
+    gw = goal_windows(prober, ctx.arm_windows(part, pose, x, y, phi, hints.arm), step=o.ydot_step, edge_tol=o.edge_tol,
+                      hints=clear)
+    if work.clear is None:
+        work.clear = tuple((w.lo, w.hi) for w in gw.windows)
     return prober, gw
+
+
+@dataclass(frozen=True)
+class Hints:
+    """Where a goal's window edges are expected [m/s]: the planner's (``arm``) and the clear ones (``clear``)."""
+
+    arm: tuple[float, ...] = ()
+    clear: tuple[float, ...] = ()
+
+    @classmethod
+    def between(cls, left: GoalWork, right: GoalWork, w: float) -> Hints:
+        """Edges interpolated between two neighbouring goals' (``w`` of the way from ``left`` to ``right``)."""
+        def mix(a, b) -> tuple[float, ...]:
+            if a is None or b is None:
+                return ()
+            if len(a) != len(b):  # a window more on one side: each side's own edges
+                return tuple(v for pair in (*a, *b) for v in pair)
+            return tuple((1.0 - w) * p + w * q for pa, pb in zip(a, b) for p, q in zip(pa, pb))
+
+        arm = [None if g.windows is None else g.windows.windows for g in (left, right)]
+        return cls(mix(*arm), mix(left.clear, right.clear))
 
 
 def solve_goal(ctx: _Context, order: int, arrival: Arrival, part: PartSpec, placed: Placed, bodies,
@@ -337,15 +366,14 @@ def _is_compile_of(value, job: JobSpec) -> bool:
 # --------------------------------------------------------------------------- sorting
 
 
-def _score(ctx: _Context, arrival: Arrival, nest: Nest, rule, cache: dict) -> float:
+def _score(ctx: _Context, arrival: Arrival, nest: Nest, rule, cache: dict, hints: Hints | None = None) -> float:
     """The planner's margin for the throw the rule picks into ``nest``, in the static cell (−inf if none)."""
     key = (arrival.part, arrival.pose, nest.name)
     if key not in cache:
         job = ctx.job
         part = job.parts[arrival.part]
-        placed = held_in(part, nest, nest.name)
-        goal = goal_pose(placed, R_AP(part.pose(arrival.pose)))
-        prober, gw = _windows(ctx, part, arrival.pose, goal, job.scene.bodies(job.margin, nest))
+        goal = _goal_of(part, arrival, nest)
+        prober, gw = _windows(ctx, part, arrival.pose, goal, job.scene.bodies(job.margin, nest), hints)
         ydot, _ = pick(ctx.ydot_rule(rule.rule("clear")), gw, prober)
         cache[key] = -np.inf if ydot is None else ctx.margin(part, arrival.pose, goal, ydot)
     return cache[key]
@@ -366,11 +394,24 @@ def _score_all(ctx: _Context) -> dict:
             if rule is not None:
                 todo.setdefault((arrival.part, arrival.pose, nest.name), (arrival, nest, rule))
 
-    def one(item):
-        arrival, nest, rule = item
-        value = _score(ctx, arrival, nest, rule, {})
-        part = job.parts[arrival.part]
-        key = ctx.goal_key(part, arrival.pose, *goal_pose(held_in(part, nest, nest.name), R_AP(part.pose(arrival.pose))))
+    items = list(todo.values())
+    goals = [_goal_of(job.parts[a.part], a, n) for a, n, _ in items]
+    later = _between_neighbours(items, goals)  # scored second, from their neighbours' edges
+
+    def key_of(i: int) -> tuple:
+        arrival = items[i][0]
+        return ctx.goal_key(job.parts[arrival.part], arrival.pose, *goals[i])
+
+    def one(i: int):
+        arrival, nest, rule = items[i]
+        hints = None
+        if i in later:
+            w = _fraction(goals[i - 1], goals[i], goals[i + 1])
+            (left, _, _), (right, _, _) = items[i - 1], items[i + 1]
+            hints = Hints.between(ctx.goal(job.parts[left.part], left.pose, *goals[i - 1]),
+                                  ctx.goal(job.parts[right.part], right.pose, *goals[i + 1]), w)
+        value = _score(ctx, arrival, nest, rule, {}, hints)
+        key = key_of(i)
         return value, ({key: ctx.work[key]} if key in ctx.work else {})
 
     cache: dict = {}
@@ -381,13 +422,50 @@ def _score_all(ctx: _Context) -> dict:
         ctx.progress("compile", step="score", done=count[0], total=len(todo))
 
     ctx.progress("compile", step="score", done=0, total=len(todo))
-    scored = fork_map(one, list(todo.values()), ctx.options.workers, chunk_start=reset_caches, on_item=scored_one)
-    for key, (value, found) in zip(todo, scored):
-        cache[key] = value
-        for k, work in found.items():
-            if ctx.work.get(k) is not work:  # (from a worker)
-                ctx.goal(job.parts[k[0]], k[1], *k[2:]).merge(work)
+    keys = list(todo)
+    for batch in ([i for i in range(len(items)) if i not in later], sorted(later)):
+        scored = fork_map(one, batch, ctx.options.workers, chunk_start=reset_caches, on_item=scored_one)
+        for i, (value, found) in zip(batch, scored):
+            cache[keys[i]] = value
+            for k, work in found.items():
+                if ctx.work.get(k) is not work:  # (from a worker)
+                    ctx.goal(job.parts[k[0]], k[1], *k[2:]).merge(work)
     return cache
+
+
+def _goal_of(part: PartSpec, arrival: Arrival, nest: Nest) -> tuple[float, float, float]:
+    goal = goal_pose(held_in(part, nest, nest.name), R_AP(part.pose(arrival.pose)))
+    assert goal is not None  # load_job rejected every pose that would need a turn out of the plane
+    return goal
+
+
+NEIGHBOUR_M = 0.3  # goals this close, one between two others on a line, take their window edges as hints
+
+
+def _between_neighbours(items, goals) -> set[int]:
+    """The items to score after both their neighbours in the list (a pallet's nests, one pitch apart): an item
+    whose goal lies on the segment between theirs, of the same part, pose and φ, and no farther than
+    :data:`NEIGHBOUR_M` from either; never two in a row (each one's neighbours are scored first)."""
+    later: set[int] = set()
+    for i in range(1, len(items) - 1):
+        if i - 1 in later:
+            continue
+        (a0, _, _), (a1, _, _), (a2, _, _) = items[i - 1], items[i], items[i + 1]
+        if not ((a0.part, a0.pose) == (a1.part, a1.pose) == (a2.part, a2.pose)):
+            continue
+        p0, p1, p2 = (np.asarray(goals[k], float) for k in (i - 1, i, i + 1))
+        if abs(p0[2] - p1[2]) > 1e-9 or abs(p2[2] - p1[2]) > 1e-9:
+            continue
+        d01, d12, d02 = (float(np.hypot(*(u - v)[:2])) for u, v in ((p0, p1), (p1, p2), (p0, p2)))
+        if max(d01, d12) <= NEIGHBOUR_M and min(d01, d12) > 0.0 and d01 + d12 - d02 <= 1e-6:
+            later.add(i)
+    return later
+
+
+def _fraction(g0, g1, g2) -> float:
+    """How far along from g0 to g2 the goal g1 lies (0–1)."""
+    d01 = float(np.hypot(g1[0] - g0[0], g1[1] - g0[1]))
+    return d01 / (d01 + float(np.hypot(g2[0] - g1[0], g2[1] - g1[1])))
 
 
 def _sort(ctx: _Context) -> list[ThrowGoal]:
@@ -405,6 +483,7 @@ def _sort(ctx: _Context) -> list[ThrowGoal]:
     solved: dict[tuple, ThrowGoal] = {}
     while True:
         plan_ = assign(np.where(struck, -np.inf, scores))
+        _solve_ahead(ctx, plan_, solved)
         goals, placed, blocked = [], [], None
         for a, arrival in enumerate(feed):
             j = plan_[a]
@@ -432,6 +511,44 @@ def _sort(ctx: _Context) -> list[ThrowGoal]:
         if blocked is None:
             return goals
         struck[blocked] = True
+
+
+def _solve_ahead(ctx: _Context, plan_: list, solved: dict) -> None:
+    """Solve the assignment's throws on the compile's workers, each in the cell it meets if every throw before it
+    places its part (what nearly always happens), into ``solved`` under the key the throws in order look up.
+
+    The throws in order (:func:`_sort`) then find each one solved, unless an earlier throw failed or was struck:
+    they solve that one in its real cell, as before. Each throw is the same function of its cell either way.
+    """
+    job, nests = ctx.job, ctx.job.scene.nests
+    todo, placed = [], []
+    for a, arrival in enumerate(job.feed):
+        j = plan_[a]
+        if j is None:
+            continue
+        nest, part = nests[j], job.parts[arrival.part]
+        here = held_in(part, nest, nest.name)
+        key = (arrival.part, arrival.pose, nest.name, tuple(p.name for p in placed))
+        if key not in solved and all(key != t[0] for t in todo):
+            todo.append((key, a, arrival, nest, tuple(placed)))
+        placed.append(Placed(f"{part.name} in {nest.name}", part, here.X_WF, here.R_FP))
+    if len(todo) < 2 or ctx.options.workers < 2:
+        return  # nothing to share out: the throws in order solve it here
+
+    def one(item):
+        key, a, arrival, nest, before = item
+        part = job.parts[arrival.part]
+        goal = solve_goal(ctx, a + 1, arrival, part, held_in(part, nest, nest.name),
+                          job.scene.bodies(job.margin, nest, list(before)),
+                          ctx.ydot_rule(job.rule_for(arrival, nest).rule("clear")))
+        k = ctx.goal_key(part, arrival.pose, goal.x, goal.y, goal.phi)
+        return goal, ({k: ctx.work[k]} if k in ctx.work else {})
+
+    for (key, *_), (goal, found) in zip(todo, fork_map(one, todo, ctx.options.workers, chunk_start=reset_caches)):
+        solved[key] = goal
+        for k, work in found.items():
+            if ctx.work.get(k) is not work:  # (from a worker)
+                ctx.goal(ctx.job.parts[k[0]], k[1], *k[2:]).merge(work)
 
 
 def _unassigned(ctx: _Context, a: int, arrival: Arrival, row: np.ndarray, nests, placed) -> ThrowGoal:

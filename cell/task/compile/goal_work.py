@@ -33,6 +33,9 @@ class GoalWork:
     verdicts : sweep tolerance [m] → ẏ → body digest → BodyVerdict.
     plans : ẏ → the plan of (x, y, φ, ẏ).
     margins : ẏ → the best smallest margin of any throw to (x, y, φ, ẏ) (the assignment's score).
+    clear : ((lo, hi), ...) [m/s] the feasible, clear windows first found for it (in the static cell, by the
+        scoring): where another scene's or a neighbouring goal's window ends are looked for first. A hint
+        only, never an answer: not kept on disk.
     """
 
     windows: YdotWindows | None = None
@@ -40,6 +43,7 @@ class GoalWork:
     verdicts: dict = field(default_factory=dict)
     plans: dict[float, PlanResult] = field(default_factory=dict)
     margins: dict[float, float] = field(default_factory=dict)
+    clear: tuple[tuple[float, float], ...] | None = None
 
     def book(self, tol: float) -> dict:
         """The verdicts at sweep tolerance ``tol`` (ẏ → body digest → BodyVerdict), to read and add to."""
@@ -47,6 +51,8 @@ class GoalWork:
 
     def merge(self, other: GoalWork) -> None:
         """Take in what ``other`` (found for the same goal, elsewhere) knows and this does not."""
+        if self.clear is None:
+            self.clear = other.clear
         if self.windows is None:
             self.windows = other.windows
         elif other.windows is not None:

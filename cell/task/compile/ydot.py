@@ -25,6 +25,7 @@ from cell.model import ThrowModel
 from cell.model.bisection import bisect_edge
 from cell.plan import YdotWindows, ydot_windows
 from cell.plan.convex import ConvexOptions, best_motion
+from cell.plan.windows import hint_between
 
 from ..geometry.braked_arm import BrakedArm
 from ..geometry.clearance import ClearanceReport, FlightSweep, Motion
@@ -150,8 +151,13 @@ class Prober:
         return self.seen[ydot]
 
 
-def goal_windows(prober: Prober, arm: YdotWindows | None = None, step: float = 0.05, edge_tol: float = 1e-3) -> GoalWindows:
-    """The intersection of the arm's windows and the clear ones, each side named (see the module docstring)."""
+def goal_windows(prober: Prober, arm: YdotWindows | None = None, step: float = 0.05, edge_tol: float = 1e-3,
+                 hints=()) -> GoalWindows:
+    """The intersection of the arm's windows and the clear ones, each side named (see the module docstring).
+
+    ``hints``: ẏ [m/s] where clear windows' ends are expected (this goal's in another scene, a neighbour's):
+    each end's bisection looks there first, for the same end (:func:`~cell.model.bisection.bisect_edge`).
+    """
     model, (x, y, phi) = prober.model, prober.goal
     arm = arm if arm is not None else ydot_windows(model, x, y, phi)
     windows: list[Window] = []
@@ -171,19 +177,19 @@ def goal_windows(prober: Prober, arm: YdotWindows | None = None, step: float = 0
             if k == 0:
                 w_lo, b_lo = float(lo), ARM
             else:
-                w_lo, b_lo = _edge(prober, grid[k - 1], grid[k], edge_tol)
+                w_lo, b_lo = _edge(prober, grid[k - 1], grid[k], edge_tol, hints)
             if j == len(grid) - 1:
                 w_hi, b_hi = float(hi), ARM
             else:
-                w_hi, b_hi = _edge(prober, grid[j + 1], grid[j], edge_tol)
+                w_hi, b_hi = _edge(prober, grid[j + 1], grid[j], edge_tol, hints)
             windows.append(Window(w_lo, w_hi, b_lo, b_hi))
             k = j + 1
     return GoalWindows(arm, tuple(windows), tuple(sorted(prober.seen.values(), key=lambda p: p.ydot)))
 
 
-def _edge(prober: Prober, v_out: float, v_in: float, tol: float) -> tuple[float, str]:
+def _edge(prober: Prober, v_out: float, v_in: float, tol: float, hints=()) -> tuple[float, str]:
     """Bisect between a blocked and a clear ẏ: (the clear end, the body that blocks just beyond it)."""
-    v_in, v_out = bisect_edge(lambda v: prober(v).ok, v_out, v_in, tol)
+    v_in, v_out = bisect_edge(lambda v: prober(v).ok, v_out, v_in, tol, guess=hint_between(hints, v_out, v_in))
     blocked = prober(v_out)  # probes are remembered: no new sweep
     if blocked.u is None:
         return float(v_in), ARM  # the arm's margin dips below zero inside its own window
