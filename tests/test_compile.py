@@ -225,9 +225,9 @@ def test_sorting_assigns_then_throws_in_order_with_placed_parts_as_obstacles(mon
                            x=0.0, y=0.0, phi=0.0, ydot=0.0, windows=(), arm_windows=(), clearance=None, plan=None,
                            reason="blocked by block in pallet_B[0]" if blocked else None)
 
-    monkeypatch.setattr(C, "_score", lambda ctx, arrival, nest, rule, cache: table[nest.name][arrival.where[-1]])
+    monkeypatch.setattr(C, "_score", lambda ctx, arrival, nest, rule, cache, hints=None: table[nest.name][arrival.where[-1]])
     monkeypatch.setattr(C, "solve_goal", fake_solve)
-    goals = C._sort(C._Context(job, C.CompileOptions()))
+    goals = C._sort(C._Context(job, C.CompileOptions(workers=1)))  # (here, where the stubs are: no throw solved ahead)
     # first come, first served would give the first block pallet_A and strand it: the best assignment gives it pallet_C,
     # and the weakest throw of the other two as strong as can be (0.8 and 0.8, not 0.9 and 0.6)
     assert assign(scores) == (2, 1, 0)
