@@ -142,7 +142,9 @@ class Motion:
 
     def speed_bound(self, lo, hi) -> np.ndarray:
         """(n,) the largest CoM speed on each interval [lo, hi] (|v| is convex in t: it peaks at an end)."""
-        return np.maximum(np.linalg.norm(self.velocity(lo), axis=1), np.linalg.norm(self.velocity(hi), axis=1))
+        v_lo, v_hi = self.velocity(lo), self.velocity(hi)  # (|v| as np.linalg.norm computes it, without its overhead)
+        return np.maximum(np.sqrt(v_lo[:, 0] * v_lo[:, 0] + v_lo[:, 1] * v_lo[:, 1]),
+                          np.sqrt(v_hi[:, 0] * v_hi[:, 0] + v_hi[:, 1] * v_hi[:, 1]))
 
 
 @dataclass(frozen=True)
@@ -587,14 +589,14 @@ class _BranchAndBound:
         d, delta = self._evaluate()
         lo, hi, body = self.lo, self.hi, self.body
         # each body's smallest sample this round (its first, on ties) improves its best if smaller
-        seg = np.flatnonzero(np.r_[True, body[1:] != body[:-1]])
+        seg = np.flatnonzero(np.concatenate(([True], body[1:] != body[:-1])))
         owners = body[seg]
         self.rounds[owners] += 1
         smallest = np.minimum.reduceat(d, seg)
         # the first interval of each body that attains its smallest (segments are contiguous and in order)
-        which = np.repeat(np.arange(seg.size), np.diff(np.r_[seg, d.size]))
+        which = np.repeat(np.arange(seg.size), np.diff(np.append(seg, d.size)))
         at_min = np.flatnonzero(d == smallest[which])
-        first = at_min[np.r_[True, which[at_min][1:] != which[at_min][:-1]]]
+        first = at_min[np.concatenate(([True], which[at_min][1:] != which[at_min][:-1]))]
         better = smallest < self.best_d[owners]
         self.best_d[owners[better]] = smallest[better]
         self.best_t[owners[better]] = 0.5 * (lo[first[better]] + hi[first[better]])
