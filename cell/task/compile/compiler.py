@@ -13,7 +13,10 @@ Sorting: every arriving part is scored against every nest its rules allow
 (in the static cell), the parts are assigned to nests optimally
 (:func:`cell.task.compile.assign.assign`), then thrown in order with the parts
 already placed as obstacles; a throw an earlier part blocks has its pair
-struck out and the assignment is solved again.
+struck out and the assignment is solved again. The scores and the assigned
+throws are computed on the compile's workers (:mod:`.fork_map`): a nest between
+two neighbouring nests after them, its window edges looked for where theirs
+lie; each throw in the cell it meets if the throws before it place their parts.
 Assembling: the steps in order, each onto its fixture or earlier step.
 
 Results, not exceptions: a goal without a clear, feasible throw is a goal
