@@ -217,10 +217,19 @@ def main(argv=None) -> int:
             assert not any(r["moved_cached"] for r in moved)
             rows.append(row("  pallet_C moved 1 mm", base_cold, [r["moved_s"] for r in moved], None))
         if "big" in want:
+            import bench_run
             from bench_run import floor_cell, write_project
 
             big = write_project(tmp / "sort_27", 27, floor_cell(27))
-            o, n = interleaved(machine, args.big_repeats, lambda: worker(base, "compile", big), lambda: worker(new, "compile", big))
+            # the base's own copy, from its own layout and parts (its schema predates the conveyor's buffer, which the
+            # compile does not read: the floor cell and its flights are the same)
+            ours, bench_run.ROOT = bench_run.ROOT, base
+            try:
+                big_base = write_project(tmp / "sort_27_base", 27, floor_cell(27))
+            finally:
+                bench_run.ROOT = ours
+            o, n = interleaved(machine, args.big_repeats, lambda: worker(base, "compile", big_base),
+                               lambda: worker(new, "compile", big))
             rows.append(row("compile 27 blocks (cold)", [r["compile_s"] for r in o], [r["compile_s"] for r in n], 10))
             rows.append(row("  (its CPU time)", [r["cpu_s"] for r in o], [r["cpu_s"] for r in n], None))
             print(f"compile 27 blocks: {compare_compiles(o[0], n[0])}", flush=True)

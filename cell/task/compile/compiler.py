@@ -206,6 +206,12 @@ class _Context:
             self.work[key] = work if work is not None else GoalWork()
         return self.work[key]
 
+    def merge(self, found: dict) -> None:
+        """Take in the goals' work a worker found (goal key → GoalWork)."""
+        for k, work in found.items():
+            if self.work.get(k) is not work:  # (from a worker)
+                self.goal(self.job.parts[k[0]], k[1], *k[2:]).merge(work)
+
     def arm_windows(self, part: PartSpec, pose: str, x: float, y: float, phi: float, hints=()):
         """The planner's ẏ windows of the goal, found once (``hints``: where their edges are expected)."""
         work = self.goal(part, pose, x, y, phi)
@@ -430,9 +436,7 @@ def _score_all(ctx: _Context) -> dict:
         scored = fork_map(one, batch, ctx.options.workers, chunk_start=reset_caches, on_item=scored_one)
         for i, (value, found) in zip(batch, scored):
             cache[keys[i]] = value
-            for k, work in found.items():
-                if ctx.work.get(k) is not work:  # (from a worker)
-                    ctx.goal(job.parts[k[0]], k[1], *k[2:]).merge(work)
+            ctx.merge(found)
     return cache
 
 
@@ -549,9 +553,7 @@ def _solve_ahead(ctx: _Context, plan_: list, solved: dict) -> None:
 
     for (key, *_), (goal, found) in zip(todo, fork_map(one, todo, ctx.options.workers, chunk_start=reset_caches)):
         solved[key] = goal
-        for k, work in found.items():
-            if ctx.work.get(k) is not work:  # (from a worker)
-                ctx.goal(ctx.job.parts[k[0]], k[1], *k[2:]).merge(work)
+        ctx.merge(found)
 
 
 def _unassigned(ctx: _Context, a: int, arrival: Arrival, row: np.ndarray, nests, placed) -> ThrowGoal:
