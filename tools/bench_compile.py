@@ -49,6 +49,12 @@ A second run at 19:48 (``--only compile warm fresh validate``; load 3.0–4.2, 6
 sort_three 23.4 → 5.46 s (4.3×), warm plan 91.8 → 42.6 ms (2.2×, per goal 1.2–3.1×), cell plan 3.16 → 3.10 s
 (1.0×; by hand just after, 3 each: 3.3–3.5 → 2.4–2.55 s, 1.4×), cell validate 3.88 → 1.96 s (2.0×). On this
 machine the ratios move by ±30 % from run to run with the other engineers' load.
+Wave 4 (2026-12-17, new 1254f23: window edges bisected from the neighbouring nests' edges, throws solved ahead on
+the workers): ``--only big --big-repeats 1`` at 22:19 (6 % others, load 1.1): compile 27 blocks 109 → 14.6 s (7.5×;
+CPU 158 → 22.0 s, 7.2×), every ẏ, window and target the same (margins to 4e-11); ``--only compile --repeats 3
+--agreement`` at 22:22 (38 % others): compile sort_three 10.3 → 1.94 s (5.3×; CPU 11.1 → 1.93 s, 5.7×), agreement
+within every tolerance (windows 0, ẏ 0, margins 2e-9). The base's 27-block compile is its own copy of the job
+(the base's layout schema has no conveyor buffer; the compile does not read it).
 """
 
 from __future__ import annotations
