@@ -144,15 +144,21 @@ def test_every_accepted_part_has_pieces_that_contain_it_and_the_plant_builds_the
 
 
 @pytest.mark.slow  # one CoACD decomposition (~0.5 s) and its re-use
-def test_the_cache_beside_the_mesh_is_used_only_when_whole_and_right(tmp_path):
+def test_the_cache_beside_the_mesh_is_used_only_when_whole_and_right(tmp_path, monkeypatch):
     from cell.task.files import pieces_cache
 
     g = next(g for g in mesh_set.ACCEPTED if g.name == "chamfered_bracket")
     path = mesh_set.write_part(tmp_path, g)
-    first = load_part(path).pieces
+    caches = iter(range(100))
+
+    def fresh(path):  # each load without the mesh cache (which would serve the pieces before this cache is read)
+        monkeypatch.setenv("CELL_CACHE_DIR", str(tmp_path / f"mesh-cache-{next(caches)}"))
+        return load_part(path)
+
+    first = fresh(path).pieces
     assert first.method == "coacd" and not first.cached
     (cached,) = (tmp_path / "parts" / "meshes" / ".cell-cache").glob("chamfered_bracket.*.pieces.json")
-    again = load_part(path).pieces
+    again = fresh(path).pieces
     assert again.cached and all(np.array_equal(a, b) for a, b in zip(again.vertices, first.vertices))
     # corrupt (truncated), edited (a piece moved off the mesh) and wrong-format files are recomputed and replaced
     good = cached.read_text()
@@ -160,10 +166,10 @@ def test_the_cache_beside_the_mesh_is_used_only_when_whole_and_right(tmp_path):
     data["pieces"][0] = (np.array(data["pieces"][0]) + [0.0, 0.0, 0.01]).tolist()
     for bad in (good[: len(good) // 2], json.dumps(data), "[]"):
         cached.write_text(bad)
-        redo = load_part(path).pieces
+        redo = fresh(path).pieces
         assert not redo.cached and all(np.array_equal(a, b) for a, b in zip(redo.vertices, first.vertices))
         assert json.loads(cached.read_text())["digest"] == json.loads(good)["digest"]
-    assert pieces_cache.read(tmp_path / "parts" / "meshes", "chamfered_bracket", "0" * 64, load_part(path).mesh) is None
+    assert pieces_cache.read(tmp_path / "parts" / "meshes", "chamfered_bracket", "0" * 64, fresh(path).mesh) is None
 
 
 @pytest.mark.slow  # CoACD at each of its thresholds (~2 s)

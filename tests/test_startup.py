@@ -61,5 +61,14 @@ def test_help_imports_no_numpy():
 def test_plan_imports_the_planner_but_no_cvxpy_for_a_monotone_goal():
     code, modules = modules_after("plan", "--goal", "0", "0.4", "150", "0", "--json")
     assert code == 0
-    assert {"clarabel", "scipy"} <= modules  # what it does use
+    assert {"clarabel"} <= modules  # what it does use
     assert not modules & set(HEAVY), sorted(modules & set(HEAVY))
+
+
+@pytest.mark.parametrize("argv", [("validate", "parts/block.yaml"), ("validate", "layouts/paper_cell.yaml"),
+                                  ("plan", "--goal", "0", "0.4", "150", "0", "--json")])
+def test_a_mesh_read_before_is_read_from_the_mesh_cache_without_trimesh(argv):
+    first_code, first = modules_after(*argv)  # a fresh cache (the test's own): parsed, and the entry written
+    code, modules = modules_after(*argv)
+    assert first_code == code == 0 and "trimesh" in first
+    assert "trimesh" not in modules, f"cell {' '.join(argv)} imported trimesh with its mesh cache warm"

@@ -19,11 +19,14 @@ messages that say what a mesh offers.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from .tolerances import TOL
+
+if TYPE_CHECKING:
+    import trimesh
 
 
 @dataclass(frozen=True)
@@ -155,14 +158,14 @@ def offered(poses: tuple[StablePose, ...], limit: int = 6) -> str:
 
 def _hull_2d(points: np.ndarray) -> np.ndarray:
     """Convex hull (monotone chain), counter-clockwise, of (n, 2) points; duplicates merged."""
-    pts = np.unique(np.asarray(points, float), axis=0)
+    # sorted(set(...)) rather than np.unique(axis=0), which imports numpy.ma (~15 ms of a `cell validate`)
+    pts = sorted(set(map(tuple, np.asarray(points, float).tolist())))
     if len(pts) <= 2:
-        return pts
+        return np.array(pts, float).reshape(-1, 2)
 
     def cross(o, a, b):
         return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 
-    pts = sorted(map(tuple, pts))
     lower, upper = [], []
     for p in pts:
         while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:

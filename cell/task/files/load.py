@@ -24,8 +24,9 @@ from cell.model.support import offered, stable_poses
 from .axes import PERPENDICULAR_TOL_DEG, R_AP, direction, show
 from .errors import CellInputError, message, referred
 from .marked_yaml import FieldPath
-from .mesh import mesh_from_file, shape_mesh
-from .decompose import convex_pieces
+from . import mesh_cache
+from .mesh import parse_mesh_file, read_mesh_file, shape_mesh
+from .mesh_data import MeshData
 from .nominal import arm_model
 from .paths import resolve_below, resolve_reference
 from .pieces import DecompositionError, Pieces
@@ -48,6 +49,10 @@ DEFAULT_PART = REPO_ROOT / "parts" / "block.yaml"
 def load_part(path: PathLike | None = None) -> PartSpec:
     """Load a part file: validate it, load its mesh and compute every resting pose's geometry.
 
+    What the mesh gives (its arrays, mass properties, hull and convex pieces) is read from the mesh cache
+    (:mod:`.mesh_cache`) when the mesh is unchanged, without trimesh; else the mesh is parsed, checked and
+    decomposed, and the cache written.
+
     Parameters
     ----------
     path : the part YAML; None for :data:`DEFAULT_PART`.
@@ -60,12 +65,25 @@ def load_part(path: PathLike | None = None) -> PartSpec:
     loaded = load_file(path, PartFile)
     part, source, marks = loaded.data, loaded.source, loaded.marks
     if part.mesh is not None:
-        mesh, error = mesh_from_file(source, part.mesh, marks)
+        file, error = read_mesh_file(source, part.mesh, marks)
         if error:
             raise CellInputError(error)
+        key = mesh_cache.key_of("file", file.kind, part.mesh.units, file.raw)
     else:
         assert part.shape is not None  # schema: exactly one of mesh / shape
-        mesh = shape_mesh(part.shape)
+        file, key = None, mesh_cache.key_of("shape", part.shape.model_dump_json())
+    folder = mesh_cache.folder_for(Path(path))
+    cached = mesh_cache.read(folder, key)
+    if cached is not None:
+        mesh, pieces = cached
+    else:
+        if file is not None:
+            loaded_mesh, error = parse_mesh_file(file, source, part.mesh, marks)
+            if error:
+                raise CellInputError(error)
+        else:
+            loaded_mesh = shape_mesh(part.shape)
+        mesh, pieces = MeshData.of(loaded_mesh), None
     mass = part.mass_kg if part.mass_kg is not None else part.density_kgpm3 * float(mesh.volume)
     resting: dict[str, RestingGeometry] = {}
     errors = []
@@ -80,11 +98,13 @@ def load_part(path: PathLike | None = None) -> PartSpec:
             resting[pose.name] = resting_geometry(mesh, mass, R_AP(pose))
         except ValueError as e:
             errors.append(message(source, marks.at(here), here, f"pose {pose.name!r}: {e} (down {show(pose.down)}, "
-                                  f"outward {show(pose.outward)}); {offered(stable_poses(mesh))}"))
+                                  f"outward {show(pose.outward)}); {offered(stable_poses(mesh.trimesh))}"))
     if errors:
         raise CellInputError(errors)
     part = part.model_copy(update={"resting_poses": tuple(poses)})
-    pieces = _pieces(source, part, mesh, marks)
+    if pieces is None:
+        pieces = _pieces(source, part, mesh.trimesh, marks)
+        mesh_cache.write(folder, key, mesh, pieces)
     spec = PartSpec(part, Path(path), mesh, MappingProxyType(resting), marks, pieces)
     problems = marker_problems(spec)  # markers the camera could not measure the part by
     if problems:
@@ -108,6 +128,8 @@ def _on_a_face(mesh, pose: RestingPose) -> tuple[RestingPose, str | None]:
 
 def _pieces(source: str, part: PartFile, mesh, marks) -> Pieces:
     """The part's convex pieces; a mesh file's decomposition cached beside it."""
+    from .decompose import convex_pieces  # (here: a part read from the mesh cache needs no trimesh)
+
     if part.mesh is None:
         return convex_pieces(mesh)
     where = ("mesh", "file")

@@ -17,10 +17,11 @@ from __future__ import annotations
 
 import io
 import logging
+from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from cell.limits import MAX_MESH_BYTES, MAX_MESH_FACES, MAX_MESH_VERTICES, MAX_NUMBER, MESH_FORMATS, MIN_MESH_EXTENT_M
 from cell.signals import protected
@@ -33,13 +34,27 @@ from .schema import MeshRef, Shape
 from .schema_shapes import HShape, TShape
 from .units import MM
 
+if TYPE_CHECKING:  # imported where a mesh is parsed or built: a part whose mesh is cached needs no trimesh
+    import trimesh
+
 # trimesh logs without a handler of its own: without this, its warnings about a bad mesh would reach stderr
 # through logging's last resort, under the one-line error.
 logging.getLogger("trimesh").addHandler(logging.NullHandler())
 
 
-def mesh_from_file(source: str, ref: MeshRef, marks: Marks) -> tuple[trimesh.Trimesh | None, str | None]:
-    """Load the referenced mesh in m; (mesh, None) or (None, error line)."""
+@dataclass(frozen=True)
+class MeshFile:
+    """A mesh file's bytes that passed the checks made before parsing: ``shown`` its path as messages name it,
+    ``kind`` its format (``obj``, ``stl``, …)."""
+
+    shown: str
+    kind: str
+    raw: bytes
+
+
+def read_mesh_file(source: str, ref: MeshRef, marks: Marks) -> tuple[MeshFile | None, str | None]:
+    """The referenced mesh file's bytes, checked before any parsing (path, format, size, declared counts,
+    encoding); (file, None) or (None, error line)."""
     mark = marks.at(("mesh", "file"))
 
     def fail(what: str) -> tuple[None, str]:
@@ -71,17 +86,40 @@ def mesh_from_file(source: str, ref: MeshRef, marks: Marks) -> tuple[trimesh.Tri
         except UnicodeDecodeError as e:
             line = raw.count(b"\n", 0, e.start) + 1
             return fail(f"mesh {shown!r} is not UTF-8 text (byte {raw[e.start]:#04x} on line {line})")
+    return MeshFile(shown, kind, raw), None
+
+
+def parse_mesh_file(file: MeshFile, source: str, ref: MeshRef, marks: Marks) -> tuple[trimesh.Trimesh | None, str | None]:
+    """Parse a mesh file read by :func:`read_mesh_file` and check it (see :func:`_checked`), in m; (mesh, None) or
+    (None, error line)."""
+    import trimesh
+
+    shown = file.shown
+
+    def fail(what: str) -> tuple[None, str]:
+        return None, message(source, marks.at(("mesh", "file")), ("mesh", "file"), what)
+
     try:
         with protected(), np.errstate(all="ignore"):
-            mesh = trimesh.load_mesh(io.BytesIO(raw), file_type=kind, process=True)
+            mesh = trimesh.load_mesh(io.BytesIO(file.raw), file_type=file.kind, process=True)
     except Exception as e:  # trimesh raises many kinds (ValueError, KeyError, IndexError, ...) for bad files
         return fail(f"cannot load mesh {shown!r} ({type(e).__name__}: {clip(str(e))})")
     with protected():
         return _checked(mesh, ref, shown, fail)
 
 
+def mesh_from_file(source: str, ref: MeshRef, marks: Marks) -> tuple[trimesh.Trimesh | None, str | None]:
+    """Load the referenced mesh in m; (mesh, None) or (None, error line)."""
+    file, error = read_mesh_file(source, ref, marks)
+    if error:
+        return None, error
+    return parse_mesh_file(file, source, ref, marks)
+
+
 def _checked(mesh, ref: MeshRef, shown: str, fail):
     """The loaded mesh in m, or the error line: triangles, finite, thick enough, closed, one body."""
+    import trimesh
+
     if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) == 0:
         return fail(f"mesh {shown!r} has no triangles")
     if len(mesh.faces) > MAX_MESH_FACES:
@@ -244,6 +282,8 @@ def triangulate(polygon: np.ndarray) -> list[tuple[int, int, int]]:
 
 def extrude(outline_xz: np.ndarray, thickness: float) -> trimesh.Trimesh:
     """A closed prism: the CCW (x, z) outline [m] extruded along y over [−thickness/2, thickness/2]."""
+    import trimesh
+
     n = len(outline_xz)
     half = thickness / 2
     front = np.column_stack([outline_xz[:, 0], np.full(n, -half), outline_xz[:, 1]])  # y = −t/2
@@ -267,6 +307,8 @@ def extrude(outline_xz: np.ndarray, thickness: float) -> trimesh.Trimesh:
 
 def shape_mesh(shape: Shape) -> trimesh.Trimesh:
     """The watertight mesh of a generated shape [m], in the part frame P."""
+    import trimesh
+
     if shape.box_mm is not None:
         return trimesh.creation.box(extents=np.asarray(shape.box_mm) * MM)
     letter = shape.h if shape.h is not None else shape.t

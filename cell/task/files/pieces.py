@@ -25,11 +25,14 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
 
 from .pieces_error import PiecesError
+
+if TYPE_CHECKING:
+    import trimesh
 
 # A decomposition may bulge this far beyond the mesh (the catch gap of a nest is 1 mm; a bulge shows as a
 # part that lands or mates that much early).

@@ -16,13 +16,15 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
-import trimesh
-from scipy.optimize import linprog
-from scipy.spatial import ConvexHull, HalfspaceIntersection, cKDTree
 
 from .box_union import winding_number
+
+if TYPE_CHECKING:  # trimesh and scipy are imported where a decomposition is measured: a cached part needs neither
+    import trimesh
+    from scipy.spatial import ConvexHull
 
 SAMPLES = 8000  # surface samples of the mesh, and as many of the pieces' union
 EXACT_CANDIDATES = 256  # the union's samples farthest from the mesh whose distance is computed exactly
@@ -48,6 +50,8 @@ class PiecesError:
 
 def measure(mesh: trimesh.Trimesh, pieces: tuple[np.ndarray, ...], seed: int = 0) -> PiecesError:
     """The error of ``pieces`` ((n_i, 3) hull vertices each, m) against the closed ``mesh`` [m]."""
+    from scipy.spatial import ConvexHull, cKDTree
+
     hulls = [ConvexHull(np.asarray(p, float)) for p in pieces]
     volume = float(mesh.volume)
     union = sum(h.volume for h in hulls) - _pairwise_overlap(hulls)
@@ -83,6 +87,8 @@ def _sample(mesh: trimesh.Trimesh, count: int, rng: np.random.Generator) -> np.n
 
 def _union_surface(pieces, hulls, rng) -> np.ndarray:
     """Samples of the union's surface: each piece's surface (by area) and vertices, less what another piece covers."""
+    import trimesh
+
     areas = np.array([h.area for h in hulls])
     out = []
     for k, (p, h) in enumerate(zip(pieces, hulls)):
@@ -119,6 +125,9 @@ def _pairwise_overlap(hulls) -> float:
 
 def _intersection_volume(a: ConvexHull, b: ConvexHull) -> float:
     """Volume of the intersection of two convex hulls (0 when they only touch)."""
+    from scipy.optimize import linprog
+    from scipy.spatial import ConvexHull, HalfspaceIntersection
+
     eq = np.vstack([a.equations, b.equations])  # n·x + d ≤ 0 inside
     norm = np.linalg.norm(eq[:, :3], axis=1)
     # the Chebyshev centre: the deepest interior point, and its depth r

@@ -57,7 +57,7 @@ def marker_problems(part: PartSpec) -> list[str]:
     if markers is None:  # the default markers are the corners of the face the camera sees: they span it
         return []
     source, marks = str(part.path), part.marks
-    mesh = part.mesh
+    mesh = part.mesh_data
     points = np.array([m.position_mm for m in markers], float) * MM
     size = float(np.max(mesh.extents))
     out = []
@@ -101,14 +101,9 @@ def pose_fit_condition(q: np.ndarray, radius: float) -> float:
 
 def _surface_distances(mesh, points: np.ndarray) -> np.ndarray:
     """Each point's distance to the mesh's surface [m] (exact: the nearest point on every triangle)."""
-    from trimesh.triangles import closest_point
+    from .pieces_error import point_mesh_distance
 
-    tri = np.asarray(mesh.triangles, float)
-    out = np.empty(len(points))
-    for i, p in enumerate(points):
-        nearest = closest_point(tri, np.broadcast_to(p, (len(tri), 3)))
-        out[i] = float(np.min(np.linalg.norm(nearest - p, axis=1)))
-    return out
+    return point_mesh_distance(np.asarray(points, float), np.asarray(mesh.triangles, float))
 
 
 def _length(m: float) -> str:
@@ -181,7 +176,7 @@ def warn_part_on_arm(layout: LayoutSpec, part: PartSpec, where: tuple[str, objec
                  f"{stiffness:g} N/mm {what} contacts: it would vibrate {ringing:.3g} radians per {dt * 1e3:g} ms step "
                  f"(at most {MAX_CONTACT_RINGING:g}; {lightest:.2g} kg or more at these settings){by}")
             break
-    size = float(np.max(part.mesh.extents))
+    size = float(np.max(part.mesh_data.extents))
     plate = data.arm.plate.length_mm * MM
     if size > plate:
         key = ("mesh", "units") if part.data.mesh is not None else ("shape",)

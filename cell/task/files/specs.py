@@ -9,15 +9,19 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
-import trimesh
 
 from cell.model import RestingGeometry
 
 from .errors import CellInputError, did_you_mean
 from .marked_yaml import Marks
+from .mesh_data import MeshData
 from .pieces import Pieces
 from .schema import LayoutFile, PartFile, RestingPose
+
+if TYPE_CHECKING:
+    import trimesh
 
 
 @dataclass(frozen=True)
@@ -28,7 +32,8 @@ class PartSpec:
     ----------
     data : PartFile — the validated file (units as written).
     path : Path — the file, as given.
-    mesh : trimesh.Trimesh — the part's closed mesh in the part frame P, vertices in m.
+    mesh_data : the part's closed mesh in the part frame P [m] as plain arrays, with its mass properties and hull
+        (:class:`~.mesh_data.MeshData`; :attr:`mesh` is the same mesh as a :class:`trimesh.Trimesh`).
     resting : pose name → RestingGeometry (kg, kg m², m), in file order.
     marks : line:col of the file's keys (for later messages about this part).
     pieces : the part as convex pieces in P [m] — what the compiler sweeps and the plant collides
@@ -37,7 +42,7 @@ class PartSpec:
 
     data: PartFile
     path: Path
-    mesh: trimesh.Trimesh = field(repr=False, compare=False)
+    mesh_data: MeshData = field(repr=False, compare=False)
     resting: Mapping[str, RestingGeometry]
     marks: Marks = field(repr=False, compare=False)
     pieces: Pieces | None = field(default=None, repr=False, compare=False)
@@ -45,6 +50,11 @@ class PartSpec:
     @property
     def name(self) -> str:
         return self.data.name
+
+    @property
+    def mesh(self) -> trimesh.Trimesh:
+        """The part's mesh as trimesh holds it (built on first use when the part came from the mesh cache)."""
+        return self.mesh_data.trimesh
 
     @property
     def mass(self) -> float:
