@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .bisection import bisect_edge
+from .scalar import brentq, minimize_bounded
 from .tolerances import TOL
 
 TWO_PI = 2.0 * np.pi
@@ -337,8 +338,6 @@ def _root(t_root, branch, goal, d, gravity, box):
 
 def _close_pair(t0, t1, branch, goal, d, gravity, k, f_mid):
     """Roots near a local minimum of |f| on [t0, t1]: both of a close pair, or the tangency."""
-    from scipy.optimize import brentq, minimize_scalar  # (here: reading a part file needs no solver)
-
     sign = 1.0 if f_mid >= 0 else -1.0
 
     def f(t):
@@ -348,7 +347,7 @@ def _close_pair(t0, t1, branch, goal, d, gravity, k, f_mid):
         value = f(t)
         return sign * value if math.isfinite(value) else math.inf
 
-    t_min = float(minimize_scalar(objective, bounds=(t0, t1), method="bounded", options={"xatol": 1e-13}).x)
+    t_min = float(minimize_bounded(objective, (t0, t1), xatol=1e-13).x)
     f_min = f(t_min)
     if not math.isfinite(f_min) or sign * f_min > 0:
         return [t_min]  # no crossing: Newton from the closest approach
@@ -361,8 +360,6 @@ def _close_pair(t0, t1, branch, goal, d, gravity, k, f_mid):
 
 
 def _refine(t0, t1, branch, goal, d, gravity, k, f0, f1):
-    from scipy.optimize import brentq
-
     if f0 == 0:
         return t0
     if f1 == 0:

@@ -23,9 +23,9 @@ import time
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy.optimize import minimize, minimize_scalar
 
 from ..model import GROUPS, ThrowModel, bspline, throw_constraints
+from ..model.scalar import minimize_bounded
 from .certificate import release_bound
 from .nlp import NLPOptions, ThrowNLP
 from .phase_plane import PhasePlaneOptions, PhasePlaneSolution, solve_phase_plane
@@ -169,10 +169,10 @@ def search_start_angle(model: ThrowModel, release_u, options: ConvexOptions = Co
             i = int(np.argmax(values))
             theta0 = float(grid[i])
             if np.isfinite(values[i]):
-                res = minimize_scalar(
+                res = minimize_bounded(
                     lambda t: -value(float(t)) if np.isfinite(value(float(t))) else 1e9,
-                    bounds=(grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]), method="bounded",
-                    options={"xatol": options.search_xtol, "maxiter": options.search_maxiter},
+                    (grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]),
+                    xatol=options.search_xtol, maxiter=options.search_maxiter,
                 )
                 if -res.fun >= values[i]:
                     theta0 = float(res.x)
@@ -234,6 +234,8 @@ def search_windup(model: ThrowModel, release_u, options: ConvexOptions = ConvexO
                     best, best_x = v, (turn, start)
         if not np.isfinite(best):
             return None
+        from scipy.optimize import minimize  # (here: a goal certified by its monotone motion needs no scipy.optimize)
+
         minimize(lambda x: -value(x) if np.isfinite(value(x)) else 1e9, np.array(best_x), method="Nelder-Mead",
                  options={"maxfev": options.windup_maxfev, "xatol": options.search_xtol, "fatol": 1e-7})
         key = max(seen, key=lambda k: seen[k].objective)  # every point Nelder–Mead tried is in ``seen``

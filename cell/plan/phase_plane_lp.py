@@ -28,7 +28,40 @@ from functools import lru_cache
 
 import clarabel
 import numpy as np
-from scipy import sparse
+
+@dataclass(frozen=True)
+class CscMatrix:
+    """A matrix in compressed sparse column form, as Clarabel's Python binding reads one: it takes any object with
+    ``data``, ``indices`` (row of each entry), ``indptr`` (each column's first entry), ``nnz``, ``shape`` and
+    ``has_canonical_format`` (rows sorted within each column, no entry twice: :func:`csc_order` makes them so).
+    Used instead of scipy.sparse, whose import (~0.25 s) would be most of a fresh ``cell plan``'s start-up."""
+
+    data: np.ndarray
+    indices: np.ndarray
+    indptr: np.ndarray
+    shape: tuple[int, int]
+
+    has_canonical_format = True
+
+    @property
+    def nnz(self) -> int:
+        return len(self.data)
+
+    @classmethod
+    def zeros(cls, m: int, n: int) -> CscMatrix:
+        return cls(np.zeros(0), np.zeros(0, np.int64), np.zeros(n + 1, np.int64), (m, n))
+
+
+def csc_order(rows, cols, shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The CSC layout of the entries at (rows, cols), each position at most once: (order, indices, indptr), with
+    CSC entry e the input entry ``order[e]`` — by column, rows ascending within each (scipy's sorted indices)."""
+    rows, cols = np.asarray(rows, np.int64), np.asarray(cols, np.int64)
+    order = np.lexsort((rows, cols))
+    if len(order) > 1 and np.any((np.diff(cols[order]) == 0) & (np.diff(rows[order]) == 0)):
+        raise ValueError("an entry of the pattern given twice")
+    indptr = np.concatenate([[0], np.cumsum(np.bincount(cols, minlength=shape[1]))]).astype(np.int64)
+    return order, rows[order], indptr
+
 
 # Clarabel's statuses as cvxpy names them (cvxpy's clarabel_conif.STATUS_MAP), so callers see one vocabulary
 STATUS = {
@@ -97,13 +130,9 @@ class _Pattern:
             cols += list(range(o, o + k + 1))
             r += k + 1
         self.n_con = r
-        coo = sparse.coo_matrix((np.arange(1, len(rows) + 1, dtype=float), (rows, cols)), shape=(r, self.n_var))
-        csc = coo.tocsc()
-        csc.sort_indices()
-        self.perm = csc.data.astype(int) - 1  # CSC entry e holds value[perm[e]]
-        self.indices, self.indptr = csc.indices.copy(), csc.indptr.copy()
+        self.perm, self.indices, self.indptr = csc_order(rows, cols, (r, self.n_var))  # CSC entry e holds value[perm[e]]
         self.cones = [clarabel.ZeroConeT(self.n_zero), clarabel.NonnegativeConeT(r - self.n_zero)]
-        self.P = sparse.csc_matrix((self.n_var, self.n_var))
+        self.P = CscMatrix.zeros(self.n_var, self.n_var)
         self._templates(shapes, fixed_groups)
         self.solver, self.tie_break = None, None  # Clarabel's setup of this shape, reused (data updates)
 
@@ -182,7 +211,7 @@ def solve_lp(segments, fixed_values: np.ndarray, fixed_groups: tuple[int, ...], 
         b[w + k * R:w + 2 * k * R] = const[1:].ravel()
     data = values[pat.perm]
     if pat.solver is None:  # the first solve of this shape sets Clarabel up; later ones only swap the numbers
-        A = sparse.csc_matrix((data, pat.indices, pat.indptr), shape=(pat.n_con, pat.n_var))
+        A = CscMatrix(data, pat.indices, pat.indptr, (pat.n_con, pat.n_var))
         q = np.zeros(pat.n_var)
         q[:6] = -tie_break
         q[6] = -1.0

@@ -16,13 +16,13 @@ import warnings
 from dataclasses import dataclass, field
 
 import numpy as np
-from scipy.optimize import minimize
 
 from ..model import GROUPS, ThrowModel, bspline
 from ..model.flight import goal_residual
 from .nlp import NLPOptions, ThrowNLP
 from .result import PlanFailure, PlanResult, PlanStatus, Release, SolverStats, StartRecord, Trajectory
 from .reasons import unreachable_reason
+from .slsqp import minimize_slsqp
 from .verify import DENSE_PER_SEGMENT, Verification, verify
 
 
@@ -56,18 +56,8 @@ def solve_once(nlp: ThrowNLP, x0: np.ndarray, options: SQPOptions):
     """One SLSQP solve; returns (x, converged, iterations, message)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
-        res = minimize(
-            nlp.objective,
-            x0,
-            jac=True,
-            method="SLSQP",
-            bounds=nlp.bounds(),
-            constraints=[
-                {"type": "eq", "fun": nlp.eq, "jac": nlp.eq_jac},
-                {"type": "ineq", "fun": nlp.ineq, "jac": nlp.ineq_jac},
-            ],
-            options={"maxiter": options.max_iter, "ftol": options.ftol},
-        )
+        res = minimize_slsqp(nlp.objective, x0, nlp.bounds(), nlp.eq, nlp.eq_jac, nlp.ineq, nlp.ineq_jac,
+                             maxiter=options.max_iter, ftol=options.ftol)
     ok = bool(np.all(np.isfinite(res.x))) and (
         bool(res.success)
         # "Positive directional derivative for linesearch": SLSQP stalls at a
