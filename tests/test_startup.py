@@ -29,12 +29,13 @@ print(json.dumps({"code": code, "modules": sorted(sys.modules)}), file=sys.__std
 """
 
 
-def modules_after(*argv) -> tuple[int, set[str]]:
-    """The exit code of ``cell *argv`` in a fresh interpreter, and every module it imported."""
+def modules_after(*argv, full: bool = False) -> tuple[int, set[str]]:
+    """The exit code of ``cell *argv`` in a fresh interpreter, and every package it imported (``full``: every
+    module, by its dotted name)."""
     done = subprocess.run([sys.executable, "-c", _SNIPPET, *map(str, argv)], cwd=ROOT, capture_output=True, text=True,
                           timeout=600)
     last = json.loads(done.stderr.strip().splitlines()[-1])
-    return last["code"], {m.split(".")[0] for m in last["modules"]}
+    return last["code"], set(last["modules"]) if full else {m.split(".")[0] for m in last["modules"]}
 
 
 @pytest.fixture(scope="module")
@@ -69,6 +70,9 @@ def test_plan_imports_the_planner_but_no_cvxpy_for_a_monotone_goal():
                                   ("plan", "--goal", "0", "0.4", "150", "0", "--json")])
 def test_a_mesh_read_before_is_read_from_the_mesh_cache_without_trimesh(argv):
     first_code, first = modules_after(*argv)  # a fresh cache (the test's own): parsed, and the entry written
-    code, modules = modules_after(*argv)
+    code, modules = modules_after(*argv, full=True)
     assert first_code == code == 0 and "trimesh" in first
     assert "trimesh" not in modules, f"cell {' '.join(argv)} imported trimesh with its mesh cache warm"
+    # nor what trimesh would have brought: the planner's SLSQP, Brent searches and LP matrices are scipy's
+    # algorithms without scipy.optimize or scipy.sparse (tests/test_scipy_ports.py)
+    assert not modules & {"scipy.optimize", "scipy.sparse", "scipy.spatial"}, sorted(m for m in modules if "scipy." in m)
