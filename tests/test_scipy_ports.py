@@ -12,6 +12,7 @@ import warnings
 import numpy as np
 import pytest
 from scipy import optimize, sparse
+from threadpoolctl import threadpool_limits
 
 from cell.model import scalar
 from cell.plan import ConvexOptions, plan_convex, slsqp, sqp
@@ -30,7 +31,7 @@ def test_the_slsqp_driver_is_scipys_bit_for_bit(model, monkeypatch):
 
     def both(fun, x0, bounds, eq, eq_jac, ineq, ineq_jac, maxiter, ftol):
         a = ours(fun, x0, bounds, eq, eq_jac, ineq, ineq_jac, maxiter, ftol)
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), threadpool_limits(limits=1, user_api="blas"):  # as the port runs it
             warnings.simplefilter("ignore", RuntimeWarning)
             b = optimize.minimize(fun, x0, jac=True, method="SLSQP", bounds=bounds,
                                   constraints=[{"type": "eq", "fun": eq, "jac": eq_jac},

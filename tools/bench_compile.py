@@ -24,7 +24,9 @@ warm plan            ``plan_convex`` of the paper's goal and the benchmark goals
                      those of ``tools/bench_plan.py``), warm: per goal the fastest of 5 calls after a warm-up,
                      the median over goals                                                   ≥ 3×
 cell plan            a fresh ``cell plan --goal 0 0.4 150 0 --json``, wall                   ≥ 3×
-cell validate        a fresh ``cell validate parts/block.yaml``, wall (issue 14 item 4, not this change)     ≥ 5×
+cell validate        a fresh ``cell validate parts/block.yaml``, wall                         ≥ 5×
+                     Both with the mesh cache warm (the block's mesh read before, as on every run after the first),
+                     each followed by a row with it cold (a cache of its own per run: the mesh parsed by trimesh).
 
 The compile rows are followed by their CPU time (the process and the scoring workers it forks), which the other
 processes of a shared machine disturb less than the wall time.
@@ -247,6 +249,10 @@ def main(argv=None) -> int:
             o, n = interleaved(machine, max(args.repeats, 5), lambda: wall(base, *plan_args),
                                lambda: wall(new, *plan_args, cache_dir=runs))
             rows.append(row("cell plan (fresh)", o, n, 3))
+            cold = iter(range(1 << 30))  # a mesh cache of its own for each new run: the mesh parsed as the first time
+            o, n = interleaved(machine, args.repeats, lambda: wall(base, *plan_args),
+                               lambda: wall(new, *plan_args, cache_dir=tmp / f"cold-{next(cold)}"))
+            rows.append(row("  mesh cache cold", o, n, None))
             o, n = interleaved(machine, args.repeats, lambda: worker(base, "plan_split"), lambda: worker(new, "plan_split"))
             o, n = ({k: statistics.median(r[k] for r in rs) for k in ("import_s", "load_s", "plan_s", "output_s", "warm_plan_s")}
                     for rs in (o, n))
@@ -260,6 +266,10 @@ def main(argv=None) -> int:
             o, n = interleaved(machine, max(args.repeats, 5), lambda: wall(base, "validate", "parts/block.yaml"),
                                lambda: wall(new, "validate", "parts/block.yaml", cache_dir=runs))
             rows.append(row("cell validate", o, n, 5))
+            cold = iter(range(1 << 30))
+            o, n = interleaved(machine, args.repeats, lambda: wall(base, "validate", "parts/block.yaml"),
+                               lambda: wall(new, "validate", "parts/block.yaml", cache_dir=tmp / f"cold-v{next(cold)}"))
+            rows.append(row("  mesh cache cold", o, n, None))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     show(rows)

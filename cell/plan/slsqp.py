@@ -45,7 +45,8 @@ class SLSQPResult:
 
 @lru_cache(maxsize=1)
 def _core():
-    """scipy's ``_slsqplib.slsqp``, loaded from its file without scipy.optimize; None when that cannot be."""
+    """scipy's ``_slsqplib.slsqp`` loaded from its file without scipy.optimize, and a control of the BLAS it calls
+    (:func:`_one_blas_thread`); None when that cannot be."""
     import importlib.machinery
     import importlib.util
 
@@ -63,10 +64,23 @@ def _core():
                 module = importlib.util.module_from_spec(importlib.util.spec_from_file_location("_slsqplib", path,
                                                                                              loader=loader))
                 loader.exec_module(module)
-                return module.slsqp
+                return module.slsqp, _one_blas_thread()
             except (ImportError, AttributeError, OSError):
                 return None
     return None
+
+
+def _one_blas_thread():
+    """A context that runs the BLAS libraries loaded now (scipy's among them) on one thread, restored after.
+
+    :func:`cell.blas.one_blas_thread` limits the libraries loaded when it is entered; scipy's OpenBLAS is loaded
+    here, later, and would run SLSQP's small dense algebra on every core (measured: 2–4× the CPU of a plan on a
+    busy 2-core machine). The controller is made once (listing the libraries takes ~2 ms); each limit ~60 µs.
+    """
+    from threadpoolctl import ThreadpoolController
+
+    controller = ThreadpoolController().select(user_api="blas")
+    return lambda: controller.limit(limits=1, user_api="blas")
 
 
 def _version(site: str) -> tuple[int, int] | None:
@@ -95,10 +109,17 @@ def minimize_slsqp(fun, x0, bounds, eq, eq_jac, ineq, ineq_jac, maxiter: int, ft
     bounds : n pairs (lo, hi), finite, lo ≤ hi, not all equal.
     eq, eq_jac, ineq, ineq_jac : x ↦ (m_e,), (m_e, n), (m_i,), (m_i, n): equalities = 0, inequalities ≥ 0.
     """
-    slsqp = _core()
+    core = _core()
     lb, ub = (np.array([float(b[k]) for b in bounds]) for k in (0, 1))
-    if slsqp is None or not (np.isfinite(lb).all() and np.isfinite(ub).all() and (lb <= ub).all()) or (lb == ub).all():
+    if core is None or not (np.isfinite(lb).all() and np.isfinite(ub).all() and (lb <= ub).all()) or (lb == ub).all():
         return _scipy(fun, x0, bounds, eq, eq_jac, ineq, ineq_jac, maxiter, ftol)
+    slsqp, one_blas_thread = core
+    with one_blas_thread():
+        return _solve(slsqp, fun, x0, lb, ub, eq, eq_jac, ineq, ineq_jac, maxiter, ftol)
+
+
+def _solve(slsqp, fun, x0, lb, ub, eq, eq_jac, ineq, ineq_jac, maxiter, ftol) -> SLSQPResult:
+    """The driver loop of scipy's ``_minimize_slsqp`` (finite bounds, analytic Jacobians, no callback)."""
     x = np.clip(np.asarray(x0, dtype=float).reshape(-1), lb, ub)
     memo = _Memo(fun)
     meq, mieq = len(np.atleast_1d(eq(x))), len(np.atleast_1d(ineq(x)))
