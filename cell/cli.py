@@ -15,6 +15,7 @@ files are escaped.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 import re
 import sys
@@ -68,9 +69,7 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as done:  # --help, or a bad argument (its line is printed)
         code = done.code if isinstance(done.code, int) else EXIT_BAD_INPUT
         return _output_written(code)
-    from .blas import one_blas_thread
-
-    with warnings.catch_warnings(), one_blas_thread():
+    with warnings.catch_warnings(), _one_blas_thread():
         warnings.showwarning = _one_line_warning
         if getattr(args, "strict", False):
             from .task.files.errors import CellWarning
@@ -78,6 +77,19 @@ def main(argv: list[str] | None = None) -> int:
             warnings.simplefilter("error", CellWarning)
         code = _run(args)
     return _output_written(code)
+
+
+def _one_blas_thread():
+    """One BLAS thread for the command (:mod:`cell.blas`). In a fresh process no BLAS is loaded yet, and
+    threadpoolctl limits only the libraries loaded when it is called: there OpenBLAS is told by its variable, which
+    numpy's and scipy's read as they load (a value the user set is kept); a caller that has numpy already gets
+    :func:`cell.blas.one_blas_thread`."""
+    if "numpy" not in sys.modules:
+        os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        return contextlib.nullcontext()
+    from .blas import one_blas_thread
+
+    return one_blas_thread()
 
 
 def _run(args) -> int:

@@ -77,6 +77,10 @@ def _one_blas_thread():
     here, later, and would run SLSQP's small dense algebra on every core (measured: 2–4× the CPU of a plan on a
     busy 2-core machine). The controller is made once (listing the libraries takes ~2 ms); each limit ~60 µs.
     """
+    import contextlib
+
+    if os.environ.get("OPENBLAS_NUM_THREADS") == "1":  # set before any BLAS was loaded (cell.cli): one thread already
+        return contextlib.nullcontext
     from threadpoolctl import ThreadpoolController
 
     controller = ThreadpoolController().select(user_api="blas")

@@ -61,7 +61,7 @@ class FileModel(BaseModel):
     rule), and no length in a cell exceeds :data:`~cell.limits.MAX_LENGTH_MM`.
     """
 
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False, defer_build=True)
 
     @model_validator(mode="after")
     def _lengths_fit_a_cell(self):
