@@ -80,12 +80,15 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _one_blas_thread():
-    """One BLAS thread for the command (:mod:`cell.blas`). In a fresh process no BLAS is loaded yet, and
+    """One BLAS thread for the command (and, in a fresh process, no pydantic plugins) (:mod:`cell.blas`). In a fresh process no BLAS is loaded yet, and
     threadpoolctl limits only the libraries loaded when it is called: there OpenBLAS is told by its variable, which
     numpy's and scipy's read as they load (a value the user set is kept); a caller that has numpy already gets
     :func:`cell.blas.one_blas_thread`."""
     if "numpy" not in sys.modules:
         os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+        # and no pydantic plugins: looking for them reads every installed package's entry points (~20 ms of a
+        # `cell validate`), and cell's file models are not a plugin's business (a value the user set is kept)
+        os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
         return contextlib.nullcontext()
     from .blas import one_blas_thread
 
