@@ -84,7 +84,8 @@ def test_cell_compile_uses_the_cache_unless_told_not_to(capsys, monkeypatch, tmp
     monkeypatch.setenv("CELL_CACHE_DIR", str(tmp_path / "cache"))
     code, out, _ = run_cli(capsys, "compile", PAPER_JOB, "--json")
     assert code == 0 and json.loads(out)["cached"] is False
-    names = sorted(p.name.split("-")[0] for p in (tmp_path / "cache").glob("*.json"))
+    names = sorted(p.name.split("-")[0] for p in (tmp_path / "cache").glob("*.json")
+                   if not p.name.startswith("mesh-"))  # (the mesh cache's entries share the folder)
     assert names == ["goal", "job"] and (tmp_path / "cache" / ".gitignore").read_text().splitlines()[-1] == "*"
     code, again, _ = run_cli(capsys, "compile", PAPER_JOB, "--json")
     first, second = json.loads(out), json.loads(again)
