@@ -7,7 +7,6 @@ readable lines that point into the file.
 
 from __future__ import annotations
 
-import difflib
 import types
 import typing
 from collections.abc import Iterable, Sequence
@@ -85,6 +84,8 @@ def message(source: str, mark: Mark | None, path: FieldPath, what: str) -> str:
 
 def did_you_mean(word: str, choices: Sequence[str], noun: str = "allowed") -> str:
     """``"did you mean 'peak_Nm'? allowed: peak_Nm, speed_curve"`` (the first part if a match is close)."""
+    import difflib  # (here: only a misspelt name needs it)
+
     choices = list(choices)
     # difflib is quadratic in the word: a 100 000-character --pose is close to nothing
     close = difflib.get_close_matches(word, choices[:1000], n=1, cutoff=0.6) if len(word) <= 200 else []

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from pathlib import Path
 from types import MappingProxyType
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -27,14 +28,15 @@ from .marked_yaml import FieldPath
 from . import mesh_cache
 from .mesh import parse_mesh_file, read_mesh_file, shape_mesh
 from .mesh_data import MeshData
-from .nominal import arm_model
 from .paths import resolve_below, resolve_reference
 from .pieces import DecompositionError, Pieces
 from .plausibility import marker_problems, warn_layout
 from .read import PathLike, load_file
 from .schema import LayoutFile, PartFile, RestingPose
-from .schema_ranges import DEFAULT_RANGES, Range, RangesFile
 from .specs import LayoutSpec, PartSpec
+
+if TYPE_CHECKING:
+    from .schema_ranges import Range
 
 # The repository root holds the cell package; its data folders (parts/, layouts/) sit there in the
 # editable install we use.
@@ -162,6 +164,8 @@ def read_layout(path: PathLike | None = None) -> LayoutSpec:
     loaded = load_file(path, LayoutFile)
     spec = LayoutSpec(loaded.data, Path(path), loaded.marks)
     _within_counts(spec)  # before the geometry checks, which look at every nest and every pair of bodies
+    from .nominal import arm_model  # (here: a part file needs no arm model, nor the flight inverse it brings)
+
     arm_model(spec)  # the model's own invariants, reported now rather than at planning time
     warn_layout(spec)  # valid but implausible values: warnings (errors with --strict)
     return spec
@@ -218,6 +222,8 @@ def _default(path: PathLike | None, default: Path, kind: str) -> PathLike:
 
 def load_ranges(path: PathLike | None = None) -> tuple[Range, ...]:
     """The ranges a sweep draws from: the defaults, changed by ``path`` (None: the defaults)."""
+    from .schema_ranges import DEFAULT_RANGES, Range, RangesFile  # (here: a part or a layout file needs none)
+
     if path is None:
         return DEFAULT_RANGES
     loaded = load_file(path, RangesFile)

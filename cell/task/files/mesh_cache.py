@@ -22,7 +22,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import tempfile
 import warnings
 from functools import lru_cache
 from pathlib import Path
@@ -176,6 +175,8 @@ def _coacd_version() -> str:
 
 def write(folder: Path, key: str, mesh: MeshData, pieces: Pieces) -> None:
     """Store the entry atomically (a temporary file renamed into place); a folder that cannot be written only warns."""
+    import tempfile
+
     payload = json.dumps({  # repr floats: an exact round trip
         "vertices": mesh.vertices.tolist(), "faces": mesh.faces.tolist(), "volume": mesh.mass.volume,
         "center_mass": mesh.mass.center_mass.tolist(), "inertia": mesh.mass.inertia.tolist(),

@@ -136,7 +136,7 @@ def load_file(path: PathLike, model: type[M]) -> Loaded[M]:
 
 def _right_kind(source: str, parsed: Parsed, model: type[BaseModel]) -> None:
     """One line for a file of another kind (a job given as --cell), not a screen of unknown and missing keys."""
-    kind = next((k for k, m in SCHEMAS.items() if m is model), None)
+    kind = SCHEMAS.kind_of(model)
     if kind is None or IDENTIFYING_KEYS[kind] in parsed.data:
         return
     for other, key in IDENTIFYING_KEYS.items():

@@ -13,6 +13,7 @@ simulated plant), jobs in :mod:`.schema_job`, a sweep's ranges in
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from typing import Annotated, Literal
 
 from pydantic import AfterValidator, BaseModel, Field, field_validator, model_validator
@@ -24,9 +25,7 @@ from .axes import AXES, Axis
 from .fields import (FieldError, FileModel, Name, Number, Positive, Text, exactly_one, format_number as _num, perpendicular,
                      raise_all, unique_names)
 from .schema_cell import Conveyor, Fixture, Landing, Obstacle, Pallet
-from .schema_job import JobFile
 from .schema_plant import Plant, loading_steps_problem, trial_steps_problem
-from .schema_ranges import RangesFile
 from .schema_shapes import HShape, TShape
 
 # --------------------------------------------------------------------------- part files
@@ -314,8 +313,32 @@ class LayoutFile(FileModel):
         return self
 
 
-# Every file kind, by the name `cell schema` exports it under.
-SCHEMAS: dict[str, type[BaseModel]] = {"part": PartFile, "layout": LayoutFile, "job": JobFile, "ranges": RangesFile}
+class _Kinds(Mapping):
+    """Every file kind → its model, by the name `cell schema` exports it under; the job's and the ranges' models
+    are imported when first asked for (reading a part or a layout builds neither)."""
+
+    _WHERE = {"part": (__name__, "PartFile"), "layout": (__name__, "LayoutFile"),
+              "job": (f"{__package__}.schema_job", "JobFile"), "ranges": (f"{__package__}.schema_ranges", "RangesFile")}
+
+    def __getitem__(self, kind: str) -> type[BaseModel]:
+        import importlib
+
+        module, name = self._WHERE[kind]
+        return getattr(importlib.import_module(module), name)
+
+    def __iter__(self):
+        return iter(self._WHERE)
+
+    def __len__(self) -> int:
+        return len(self._WHERE)
+
+    def kind_of(self, model: type[BaseModel]) -> str | None:
+        """The kind whose model ``model`` is (None: none), importing no other kind's."""
+        return next((k for k, (module, name) in self._WHERE.items()
+                     if model.__name__ == name and model.__module__ == module), None)
+
+
+SCHEMAS: Mapping[str, type[BaseModel]] = _Kinds()
 
 
 def json_schema(kind: str | None = None) -> dict:
