@@ -51,6 +51,18 @@ A second run at 19:48 (``--only compile warm fresh validate``; load 3.0–4.2, 6
 sort_three 23.4 → 5.46 s (4.3×), warm plan 91.8 → 42.6 ms (2.2×, per goal 1.2–3.1×), cell plan 3.16 → 3.10 s
 (1.0×; by hand just after, 3 each: 3.3–3.5 → 2.4–2.55 s, 1.4×), cell validate 3.88 → 1.96 s (2.0×). On this
 machine the ratios move by ±30 % from run to run with the other engineers' load.
+
+Start-up, 2026-12-17 22:30 UTC (``--only warm fresh validate --repeats 5``; both cores 63 % busy, 10 % others, load
+1.2–1.4; base 45e6b1d, new 7f48932: the mesh cache, SLSQP/Brent/brentq without scipy.optimize, the LP without
+scipy.sparse): warm plan 65.7 → 35.7 ms (1.8×, per goal 1.6–2.0×, objectives to 7e-16); cell plan 1.28 → 0.523 s
+(2.5×; mesh cache cold 1.31 → 1.12 s, 1.2×); cell validate 1.77 → 0.401 s (4.4×; cold 1.74 → 1.02 s, 1.7×). On the
+busy machine an hour before (60 % others): cell plan 1.74–1.81 → 0.57–0.59 s (3.1×), validate 1.76–1.83 → 0.38 s
+(4.7–4.8×). Both checkouts read their modules' cached bytecode (``__pycache__``); a first run after an edit, or
+under ``PYTHONDONTWRITEBYTECODE`` with no cache yet, compiles every module it imports (the base more of them).
+What is left of a fresh ``cell plan``: imports 0.25 s (numpy, pydantic and pydantic-core, clarabel), loading the cell
+0.11 s (the layout's schema built on first use ~35 ms, its YAML ~15 ms, the layout's geometry checks), the plan
+0.05 s; of ``cell validate``: numpy and pydantic, the part schema; of a warm plan: Clarabel's 12 LP solves per goal
+(~40 %) and the SLSQP polish (~30 %).
 """
 
 from __future__ import annotations
