@@ -24,7 +24,9 @@ warm plan            ``plan_convex`` of the paper's goal and the benchmark goals
                      those of ``tools/bench_plan.py``), warm: per goal the fastest of 5 calls after a warm-up,
                      the median over goals                                                   ≥ 3×
 cell plan            a fresh ``cell plan --goal 0 0.4 150 0 --json``, wall                   ≥ 3×
-cell validate        a fresh ``cell validate parts/block.yaml``, wall (issue 14 item 4, not this change)     ≥ 5×
+cell validate        a fresh ``cell validate parts/block.yaml``, wall                         ≥ 5×
+                     Both with the mesh cache warm (the block's mesh read before, as on every run after the first),
+                     each followed by a row with it cold (a cache of its own per run: the mesh parsed by trimesh).
 
 The compile rows are followed by their CPU time (the process and the scoring workers it forks), which the other
 processes of a shared machine disturb less than the wall time.
@@ -55,6 +57,18 @@ CPU 158 → 22.0 s, 7.2×), every ẏ, window and target the same (margins to 4e
 --agreement`` at 22:22 (38 % others): compile sort_three 10.3 → 1.94 s (5.3×; CPU 11.1 → 1.93 s, 5.7×), agreement
 within every tolerance (windows 0, ẏ 0, margins 2e-9). The base's 27-block compile is its own copy of the job
 (the base's layout schema has no conveyor buffer; the compile does not read it).
+
+Start-up, 2026-12-17 22:30 UTC (``--only warm fresh validate --repeats 5``; both cores 63 % busy, 10 % others, load
+1.2–1.4; base 45e6b1d, new 7f48932: the mesh cache, SLSQP/Brent/brentq without scipy.optimize, the LP without
+scipy.sparse): warm plan 65.7 → 35.7 ms (1.8×, per goal 1.6–2.0×, objectives to 7e-16); cell plan 1.28 → 0.523 s
+(2.5×; mesh cache cold 1.31 → 1.12 s, 1.2×); cell validate 1.77 → 0.401 s (4.4×; cold 1.74 → 1.02 s, 1.7×). On the
+busy machine an hour before (60 % others): cell plan 1.74–1.81 → 0.57–0.59 s (3.1×), validate 1.76–1.83 → 0.38 s
+(4.7–4.8×). Both checkouts read their modules' cached bytecode (``__pycache__``); a first run after an edit, or
+under ``PYTHONDONTWRITEBYTECODE`` with no cache yet, compiles every module it imports (the base more of them).
+What is left of a fresh ``cell plan``: imports 0.25 s (numpy, pydantic and pydantic-core, clarabel), loading the cell
+0.11 s (the layout's schema built on first use ~35 ms, its YAML ~15 ms, the layout's geometry checks), the plan
+0.05 s; of ``cell validate``: numpy and pydantic, the part schema; of a warm plan: Clarabel's 12 LP solves per goal
+(~40 %) and the SLSQP polish (~30 %).
 """
 
 from __future__ import annotations
@@ -262,6 +276,10 @@ def main(argv=None) -> int:
             o, n = interleaved(machine, max(args.repeats, 5), lambda: wall(base, *plan_args),
                                lambda: wall(new, *plan_args, cache_dir=runs))
             rows.append(row("cell plan (fresh)", o, n, 3))
+            cold = iter(range(1 << 30))  # a mesh cache of its own for each new run: the mesh parsed as the first time
+            o, n = interleaved(machine, args.repeats, lambda: wall(base, *plan_args),
+                               lambda: wall(new, *plan_args, cache_dir=tmp / f"cold-{next(cold)}"))
+            rows.append(row("  mesh cache cold", o, n, None))
             o, n = interleaved(machine, args.repeats, lambda: worker(base, "plan_split"), lambda: worker(new, "plan_split"))
             o, n = ({k: statistics.median(r[k] for r in rs) for k in ("import_s", "load_s", "plan_s", "output_s", "warm_plan_s")}
                     for rs in (o, n))
@@ -275,6 +293,10 @@ def main(argv=None) -> int:
             o, n = interleaved(machine, max(args.repeats, 5), lambda: wall(base, "validate", "parts/block.yaml"),
                                lambda: wall(new, "validate", "parts/block.yaml", cache_dir=runs))
             rows.append(row("cell validate", o, n, 5))
+            cold = iter(range(1 << 30))
+            o, n = interleaved(machine, args.repeats, lambda: wall(base, "validate", "parts/block.yaml"),
+                               lambda: wall(new, "validate", "parts/block.yaml", cache_dir=tmp / f"cold-v{next(cold)}"))
+            rows.append(row("  mesh cache cold", o, n, None))
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     show(rows)
