@@ -47,6 +47,7 @@ class _State:
     protected = 0  # depth of protected() in the main thread: the signal waits for its end
     pending = False  # a signal arrived inside a protected stretch and waits for its end
     result: int | None = None  # the command's exit code, once known: a later signal exits with it
+    stderr: int = 2  # stderr as it was at install(): fd 2 itself may be /dev/null for a moment (pybullet's banner)
 
 
 _s = _State()
@@ -62,6 +63,10 @@ def install() -> None:
         signal.signal(sig, _on_signal)
     builtins.__import__ = _protected_import
     os.register_at_fork(after_in_child=_forget_in_child)
+    try:
+        _s.stderr = os.dup(2)  # (not inherited by subprocesses: PEP 446)
+    except OSError:  # no stderr at all: the exit code says it
+        pass
     atexit.register(_at_the_very_end)  # registered first, so it runs last of the exit hooks
     _s.installed = True
     if hasattr(signal, "pthread_sigmask"):  # a parent that blocked them until now (to hand them over): delivered here
@@ -142,7 +147,7 @@ def _deliver() -> None:
 def _exit_now(line: str) -> None:
     """One line on stderr and exit 130, from wherever the signal came (nothing may catch this)."""
     try:
-        os.write(2, (line + "\n").encode("ascii", "backslashreplace"))
+        os.write(_s.stderr, (line + "\n").encode("ascii", "backslashreplace"))
     except OSError:
         pass
     os._exit(EXIT_INTERRUPTED)

@@ -309,3 +309,23 @@ def test_a_signal_after_the_command_is_done_exits_with_its_result(tmp_path):
         _, err = proc.communicate(timeout=120)
         assert proc.returncode == 1 and err == "", (sig, proc.returncode, err)
         assert time.monotonic() - started < 50  # at once, not after the hook's 60 s (bound far from any busy machine)
+
+
+def test_a_signal_while_stderr_is_hidden_still_says_so(tmp_path):
+    """SIGTERM during `import pybullet`, while fd 2 is /dev/null to keep pybullet's banner off stderr (the moment of
+    `cell run` 2 s in on a busy machine, where a run once exited 130 with nothing on stderr): still the one line."""
+    script = tmp_path / "signal_in_pybullet_import.py"
+    script.write_text(
+        "import importlib, os, signal\n"
+        "from cell import signals\n"
+        "signals.install()\n"
+        "real = signals._import\n"
+        "def import_and_signal(name, *args, **kwargs):\n"
+        "    if name == 'pybullet':  # stderr is /dev/null from here until pybullet is imported\n"
+        "        os.kill(os.getpid(), signal.SIGTERM)\n"
+        "    return real(name, *args, **kwargs)\n"
+        "signals._import = import_and_signal\n"
+        "importlib.import_module('cell.sim.world')  # as the lazy package imports load it: not inside an import\n"
+        "print('not interrupted')\n")
+    proc = subprocess.run([sys.executable, str(script)], capture_output=True, text=True, timeout=120)
+    assert (proc.returncode, proc.stdout, proc.stderr) == (130, "", "cell: interrupted (SIGTERM)\n")
