@@ -39,6 +39,7 @@ def test_the_sorting_demo_keeps_up_with_its_conveyor(sorting):
     tp = result.throughput
     assert tp.longest_queue == 0 and tp.overflow is None and len(tp.parts) == 3
     assert tp.sustainable_per_min >= 30.0  # the goal on the paper's arm (TossingBot: 8.3/min)
+    assert tp.arrival_rate_per_min is None and f"at the conveyor's {tp.conveyor_rate_per_min:g}/min" in tp.line()
     period = 60.0 / tp.conveyor_rate_per_min
     for k, c in enumerate(tp.parts):
         assert c.arrival == pytest.approx(tp.start + k * period, abs=1e-9)
@@ -98,6 +99,8 @@ def test_a_conveyor_that_outruns_the_arm_stops_with_the_rate_the_cell_sustains(t
     sustained = float(tp.overflow.split("sustains ")[1].split(" ")[0])
     assert sustained == pytest.approx(60.0 / tp.parts[0].cycle, rel=2e-3)  # one cycle seen: its rate
     assert tp.longest_queue == 2  # the two that arrived while the first was thrown
+    # the table names the rate the parts came at (the feed's arrive_s: 3 in 0.2 s), not the layout's
+    assert tp.arrival_rate_per_min == pytest.approx(600.0) and "at the feed's arrivals (600/min)" in tp.line()
     assert result.parts[0].success
     assert [p.failure for p in result.parts[1:]] == [PartFailure.CONVEYOR_OVERFLOW] * 2
     assert all(tp.overflow in p.reason for p in result.parts[1:])

@@ -159,7 +159,8 @@ _THROUGHPUT = _obj({
     "mean_cycle_s": _num(), "utilisation": _num("the cycles' share of production"), "longest_queue": _int(),
     "longest_queue_at_s": _num(), "buffer": _int(), "conveyor_rate_per_min": _num(), "teach_s": _num(),
     "production_start_s": _num(), "production_end_s": _num(), "overflow": _str("why production stopped; left out: it did not"),
-    "cycles": _array(_obj(_CYCLE, _CYCLE_KEYS))},
+    "cycles": _array(_obj(_CYCLE, _CYCLE_KEYS)),
+    "arrival_rate_per_min": _num("the feed's own arrive_s: the rate they came at; left out: at the conveyor's rate")},
     ("longest_queue", "buffer", "conveyor_rate_per_min", "teach_s", "production_start_s", "production_end_s", "cycles"),
     "production's rate, the arm's utilisation and the queue at the belt's end; left out without a conveyor")
 

@@ -45,11 +45,16 @@ class ConveyorSpec:
         return cls(float(cv.rate_per_min), math.radians(cv.load_angle_deg), belt, int(cv.buffer))
 
 
+def feed_sets_arrivals(job) -> bool:
+    """The feed gives its parts' ``arrive_s`` (else they come at the conveyor's rate)."""
+    seq = job.data.feed.sequence if job.data.feed is not None else None
+    return bool(seq) and seq[0].arrive_s is not None
+
+
 def arrival_times(job, conveyor: ConveyorSpec, count: int) -> list[float]:
     """When each of the first ``count`` parts of the feed reaches the belt's end [s after production starts]."""
-    seq = job.data.feed.sequence if job.data.feed is not None else None
-    if seq is not None and seq and seq[0].arrive_s is not None:
-        return [float(it.arrive_s) for it in seq[:count]]
+    if feed_sets_arrivals(job):
+        return [float(it.arrive_s) for it in job.data.feed.sequence[:count]]
     return [k * conveyor.period_s for k in range(count)]
 
 

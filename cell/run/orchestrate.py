@@ -57,7 +57,7 @@ from cell.task.files.units import MM, MS
 
 from . import scene3d
 from .certify import FlightCertifier
-from .conveyor import ConveyorSpec, Queue, arrival_times, waiting_pose
+from .conveyor import ConveyorSpec, Queue, arrival_times, feed_sets_arrivals, waiting_pose
 from .cycle import CycleRunner, CycleTimes, MotionFailed
 from .emit import BeltView
 from .result import PartFailure, PartOutcome
@@ -533,8 +533,9 @@ class JobRun:
         end = max([c.end for c in self.cycles], default=t0)
         longest, at = self.queue.longest()
         placed = sum(o.success for o in self.outcomes.values())
+        by_feed = self._arrival_rate() if feed_sets_arrivals(self.job) else None
         return Throughput(tuple(self.cycles), self.conveyor.rate_per_min, self.conveyor.buffer, self.teach_end, t0, end,
-                          longest, at, placed, overflow)
+                          longest, at, placed, overflow, by_feed)
 
     def _expected(self, targets, target_nominal, prod, goal_pose: scene3d.WorldPose) -> scene3d.WorldPose:
         """Where the part counts as placed: its goal, or for a mate its place on the target as the target lies now."""

@@ -62,6 +62,7 @@ class Throughput:
     longest_queue_at: float
     placed: int
     overflow: str | None = None
+    arrival_rate_per_min: float | None = None  # the feed's own arrive_s: the rate they came at (None: the conveyor's)
 
     @property
     def span(self) -> float:
@@ -95,12 +96,15 @@ class Throughput:
                 "longest_queue": self.longest_queue, "longest_queue_at_s": finite_or_none(self.longest_queue_at),
                 "buffer": self.buffer, "conveyor_rate_per_min": self.conveyor_rate_per_min, "teach_s": self.teach_s,
                 "production_start_s": self.start, "production_end_s": self.end, "overflow": self.overflow,
-                "cycles": [p.to_dict() for p in self.parts]}
+                "cycles": [p.to_dict() for p in self.parts],
+                **({} if self.arrival_rate_per_min is None else {"arrival_rate_per_min": self.arrival_rate_per_min})}
 
     def line(self) -> str:
         """One line for the table."""
         queue = f"longest queue {self.longest_queue} (buffer {self.buffer})"
-        head = (f"throughput: {self.parts_per_min:.1f} parts/min at the conveyor's {self.conveyor_rate_per_min:g}/min; "
+        feed = (f"the conveyor's {self.conveyor_rate_per_min:g}/min" if self.arrival_rate_per_min is None
+                else f"the feed's arrivals ({self.arrival_rate_per_min:.3g}/min)")
+        head = (f"throughput: {self.parts_per_min:.1f} parts/min at {feed}; "
                 f"sustainable {self.sustainable_per_min:.1f}/min (mean cycle {self.mean_cycle:.2f} s); "
                 f"arm busy {100 * self.utilisation:.0f} %; {queue}; teach {self.teach_s:.1f} s")
         return head + (f"\nSTOPPED: {self.overflow}" if self.overflow else "")
