@@ -290,25 +290,17 @@ def _flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int
                         | (np.maximum(rr[:-1], rr[1:]) < box.radius_min / FAST)
                         | (np.minimum(rr[:-1], rr[1:]) > box.radius_max * FAST)) if feasible_only else None
             phi = np.unwrap(th) + om * t_run
+            g = phi - goal[2]  # f of revolution k is g − 2πk (the same floats as phi − goal[2] − TWO_PI·k)
             k_lo = int(np.floor((phi.min() - goal[2]) / TWO_PI))
             k_hi = int(np.ceil((phi.max() - goal[2]) / TWO_PI))
-            for k in range(k_lo, k_hi + 1):
-                f = phi - goal[2] - TWO_PI * k
-                crossing = np.sign(f[:-1]) * np.sign(f[1:]) <= 0
-                if hopeless is not None:
-                    crossing &= ~hopeless
-                candidates = [
-                    _refine(t_run[j], t_run[j + 1], branch, goal, d, gravity, k, f[j], f[j + 1])
-                    for j in np.flatnonzero(crossing)
-                ]
-                # two roots inside one grid cell, or a tangency, show no sign change:
-                # look closer at every near-zero local minimum of |f|
-                af = np.abs(f)
-                touch = np.flatnonzero((af[1:-1] <= af[:-2]) & (af[1:-1] <= af[2:]) & (af[1:-1] < 0.05)) + 1
-                if hopeless is not None:
-                    touch = touch[~(hopeless[touch - 1] & hopeless[touch])]
-                for j in touch:
-                    candidates += _close_pair(t_run[j - 1], t_run[j + 1], branch, goal, d, gravity, k, f[j])
+            crossings, touches = _candidate_cells(g, k_lo, k_hi, hopeless)
+            for k, kind, j in _in_scan_order(crossings, touches):
+                f_j = g[j] - TWO_PI * k
+                if kind == 0:
+                    candidates = [_refine(t_run[j], t_run[j + 1], branch, goal, d, gravity, k, f_j,
+                                          g[j + 1] - TWO_PI * k)]
+                else:
+                    candidates = _close_pair(t_run[j - 1], t_run[j + 1], branch, goal, d, gravity, k, f_j)
                 for t_root in candidates:
                     root = _root(t_root, branch, goal, d, gravity, box)
                     if root is not None:
@@ -317,9 +309,90 @@ def _flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int
     return [r for r in roots if r.feasible] if feasible_only else roots
 
 
+def _candidate_cells(g: np.ndarray, k_lo: int, k_hi: int, hopeless) -> tuple[np.ndarray, np.ndarray]:
+    """Where the scan of a run looks closer, for every revolution k in [k_lo, k_hi] at once.
+
+    The orientation residual of revolution k at the run's samples is f = g − 2πk. A cell j (samples j, j + 1)
+    is a sign change of f when sign f_j · sign f_{j+1} ≤ 0, that is when 2πk lies in [min, max] of g_j, g_{j+1}
+    (the sign of a floating-point difference is exact); a sample j is a touch when |f_j| < 0.05 is a local
+    minimum of |f| — for the one k nearest g_j, since revolutions are 2π apart. Cells where no feasible root
+    can be (``hopeless``, or None) are left out, as the loop over k did.
+
+    Returns (k, j) pairs of the sign changes and of the touches, each (m, 2) int.
+    """
+    lo, hi = np.minimum(g[:-1], g[1:]), np.maximum(g[:-1], g[1:])
+    k0 = np.maximum(np.floor(lo / TWO_PI).astype(np.int64) - 1, k_lo)
+    k1 = np.minimum(np.floor(hi / TWO_PI).astype(np.int64) + 1, k_hi)
+    open_cells = k1 >= k0 if hopeless is None else (k1 >= k0) & ~hopeless
+    pairs = []
+    for offset in range(int(np.max(k1 - k0, initial=-1)) + 1):  # every k a cell can cross, a few at most
+        k = k0 + offset
+        c = TWO_PI * k
+        hit = open_cells & (k <= k1) & (lo <= c) & (c <= hi)
+        j = np.flatnonzero(hit)
+        pairs.append(np.stack([k[j], j], axis=1))
+    crossings = np.concatenate(pairs) if pairs else np.empty((0, 2), np.int64)
+    # touches: the nearest revolution's |f| at each interior sample and its neighbours
+    k_near = np.rint(g[1:-1] / TWO_PI).astype(np.int64)
+    c = TWO_PI * k_near
+    af_prev, af, af_next = np.abs(g[:-2] - c), np.abs(g[1:-1] - c), np.abs(g[2:] - c)
+    touch = (af <= af_prev) & (af <= af_next) & (af < 0.05) & (k_near >= k_lo) & (k_near <= k_hi)
+    if hopeless is not None:
+        touch &= ~(hopeless[:-1] & hopeless[1:])
+    j = np.flatnonzero(touch)
+    return crossings, np.stack([k_near[j], j + 1], axis=1)
+
+
+def _in_scan_order(crossings: np.ndarray, touches: np.ndarray):
+    """(k, kind, j) in the order the loop over k found them: by k, a k's sign changes (kind 0) before its
+    touches (kind 1), each by j. The order matters: the first of two roots that merge is the one kept."""
+    kind = np.concatenate([np.zeros(len(crossings), np.int64), np.ones(len(touches), np.int64)])
+    both = np.concatenate([crossings, touches])
+    order = np.lexsort((both[:, 1], kind, both[:, 0]))
+    return [(int(both[i, 0]), int(kind[i]), int(both[i, 1])) for i in order]
+
+
 def _edge(t_out, t_in, branch, goal, d, gravity, iterations=60):
-    """The flight time nearest ``t_out`` at which ``branch`` is still valid (bisection)."""
-    return bisect_edge(lambda t: _branch_at(t, branch, goal, d, gravity) is not None, t_out, t_in, steps=iterations)[0]
+    """The flight time nearest ``t_out`` at which ``branch`` is still valid (bisection).
+
+    :func:`~cell.model.bisection.bisect_edge` with ``steps=iterations``, step for step, and the validity test of
+    :func:`_branch_at` written out on Python floats (no tuple, no angles): the same halvings, the same answer bit
+    for bit, at a fraction of the calls' cost — a run's end is ~45 halvings to the last bit of t.
+    """
+    x, y, ydot = float(goal[0]), float(goal[1]), float(goal[3])
+    xx, dd, half_g, sx = x * x, float(d) * float(d), 0.5 * float(gravity), (x if x != 0 else 1.0)
+    gravity, far = float(gravity), branch != 0
+    sqrt, copysign, isfinite = math.sqrt, math.copysign, math.isfinite
+
+    def inside(t):  # _branch_at(t, branch, goal, d, gravity) is not None, operation for operation
+        py = y - ydot * t - half_g * t * t
+        qa, qc = t * py, -(ydot + gravity * t)
+        disc = xx - 4.0 * qa * qc
+        if disc < 0:
+            return False
+        q = -0.5 * (x + copysign(sqrt(disc), sx))
+        if far:
+            w = q / qa if qa != 0 else math.nan
+        else:
+            w = qc / q if q != 0 else math.nan
+        if not (w > 0) or not isfinite(w):
+            return False
+        px = x + w * t * py
+        return px * px + py * py >= dd
+
+    v_out, v_in, k = float(t_out), float(t_in), 0
+    while abs(v_in - v_out) > 0.0 and k < iterations:
+        mid = 0.5 * (v_in + v_out)
+        if mid == v_in or mid == v_out:  # neighbours in floating point (bisect_edge's own stop)
+            if mid == v_out and inside(mid):
+                v_in = mid
+            break
+        if inside(mid):
+            v_in = mid
+        else:
+            v_out = mid
+        k += 1
+    return v_in
 
 
 def _root(t_root, branch, goal, d, gravity, box):
