@@ -143,7 +143,11 @@ def _branches(T, goal, d, gravity):
     qa = T * py
     qc = -(ydot + gravity * T)
     disc = x * x - 4.0 * qa * qc
-    sq = np.sqrt(np.where(disc >= 0, disc, np.nan))
+    # the rest only where the quadratic has real roots (at most flight times it has none), element for
+    # element the arithmetic of the whole grid: the same floats where they are kept
+    ok = np.flatnonzero(disc >= 0)
+    T, py, qa, qc = T[ok], py[ok], qa[ok], qc[ok]
+    sq = np.sqrt(disc[ok])
     sgn = 1.0 if x >= 0 else -1.0
     q = -0.5 * (x + sgn * sq)
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -153,10 +157,15 @@ def _branches(T, goal, d, gravity):
     px = x + omegas * T * py
     rho2 = px**2 + py**2
     r = np.sqrt(np.where(rho2 >= d * d, rho2 - d * d, np.nan))
-    psi = np.arctan2(py, px)
-    theta = psi - np.arctan2(d, r)
-    bad = ~(omegas > 0) | ~np.isfinite(r)
-    return np.where(bad, np.nan, omegas), np.where(bad, np.nan, theta), np.where(bad, np.nan, r)
+    good = (omegas > 0) & np.isfinite(r)
+    out = np.full((3, 2, disc.size), np.nan)  # ω, θ, r on the whole grid, NaN where invalid
+    branch, i = np.nonzero(good)
+    cols = ok[i]
+    out[0, branch, cols] = omegas[branch, i]
+    out[2, branch, cols] = r[branch, i]
+    # the angles only where the branch is valid: arctan2 is the costly part
+    out[1, branch, cols] = np.arctan2(py[i], px[branch, i]) - np.arctan2(d, r[branch, i])
+    return out[0], out[1], out[2]
 
 
 def _branch_at(t: float, branch: int, goal, d: float, gravity: float):
@@ -254,6 +263,7 @@ def _flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int
     (extra revolutions in flight).
     """
     goal = np.asarray(goal, float)
+    scalars, d, gravity = tuple(goal.tolist()), float(d), float(gravity)  # the goal as Python floats
     T = np.linspace(box.flight_time_max / samples, box.flight_time_max, samples)
     omegas, thetas, radii = _branches(T, goal, d, gravity)
     roots: list[FlightRoot] = []
@@ -273,8 +283,8 @@ def _flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int
                 # (a run cut by the speed cap ends far beyond θ̇_max: no feasible root needs that end)
                 capped = 0 <= t_out < T.size and np.isfinite(omegas[branch, t_out])
                 if 0 <= t_out < T.size and not (feasible_only and capped):
-                    t_edge = _edge(T[t_out], T[t_in], branch, goal, d, gravity)
-                    b = _branch_at(t_edge, branch, goal, d, gravity)
+                    t_edge = _edge(T[t_out], T[t_in], branch, scalars, d, gravity)
+                    b = _branch_at(t_edge, branch, scalars, d, gravity)
                 ends.append(None if b is None else np.array([[t_edge, b[0], b[1], b[2]]]))
             run = np.stack([T[start:stop], omegas[branch, start:stop], thetas[branch, start:stop],
                             radii[branch, start:stop]], axis=1)
@@ -289,67 +299,83 @@ def _flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int
             hopeless = ((np.minimum(om[:-1], om[1:]) > FAST * box.theta_dot_max)
                         | (np.maximum(rr[:-1], rr[1:]) < box.radius_min / FAST)
                         | (np.minimum(rr[:-1], rr[1:]) > box.radius_max * FAST)) if feasible_only else None
+            if hopeless is not None and hopeless.all():
+                continue  # no sign change or touch is looked at in a hopeless cell: nothing to find in this run
             phi = np.unwrap(th) + om * t_run
             g = phi - goal[2]  # f of revolution k is g − 2πk (the same floats as phi − goal[2] − TWO_PI·k)
             k_lo = int(np.floor((phi.min() - goal[2]) / TWO_PI))
             k_hi = int(np.ceil((phi.max() - goal[2]) / TWO_PI))
-            crossings, touches = _candidate_cells(g, k_lo, k_hi, hopeless)
-            for k, kind, j in _in_scan_order(crossings, touches):
-                f_j = g[j] - TWO_PI * k
+            for k, kind, j in _in_scan_order(*_candidate_cells(g, k_lo, k_hi, hopeless)):
+                # the scalar searches on Python floats (the same arithmetic as on numpy's, at a fraction of the cost)
+                f_j = float(g[j] - TWO_PI * k)
                 if kind == 0:
-                    candidates = [_refine(t_run[j], t_run[j + 1], branch, goal, d, gravity, k, f_j,
-                                          g[j + 1] - TWO_PI * k)]
+                    candidates = [_refine(float(t_run[j]), float(t_run[j + 1]), branch, scalars, d, gravity, k, f_j,
+                                          float(g[j + 1] - TWO_PI * k))]
                 else:
-                    candidates = _close_pair(t_run[j - 1], t_run[j + 1], branch, goal, d, gravity, k, f_j)
+                    candidates = _close_pair(float(t_run[j - 1]), float(t_run[j + 1]), branch, scalars, d, gravity,
+                                             k, f_j)
                 for t_root in candidates:
-                    root = _root(t_root, branch, goal, d, gravity, box)
+                    root = _root(t_root, branch, scalars, d, gravity, box)
                     if root is not None:
                         roots.append(root)
     roots = _dedupe(roots, box)
     return [r for r in roots if r.feasible] if feasible_only else roots
 
 
-def _candidate_cells(g: np.ndarray, k_lo: int, k_hi: int, hopeless) -> tuple[np.ndarray, np.ndarray]:
+def _candidate_cells(g: np.ndarray, k_lo: int, k_hi: int, hopeless):
     """Where the scan of a run looks closer, for every revolution k in [k_lo, k_hi] at once.
 
     The orientation residual of revolution k at the run's samples is f = g − 2πk. A cell j (samples j, j + 1)
     is a sign change of f when sign f_j · sign f_{j+1} ≤ 0, that is when 2πk lies in [min, max] of g_j, g_{j+1}
     (the sign of a floating-point difference is exact); a sample j is a touch when |f_j| < 0.05 is a local
     minimum of |f| — for the one k nearest g_j, since revolutions are 2π apart. Cells where no feasible root
-    can be (``hopeless``, or None) are left out, as the loop over k did.
+    can be (``hopeless``, (n − 1,) bool, or None) are left out, as the loop over k did; most cells are.
 
-    Returns (k, j) pairs of the sign changes and of the touches, each (m, 2) int.
+    Returns (k, j) of the sign changes and (k, j) of the touches, four (m,) int arrays.
     """
-    lo, hi = np.minimum(g[:-1], g[1:]), np.maximum(g[:-1], g[1:])
-    k0 = np.maximum(np.floor(lo / TWO_PI).astype(np.int64) - 1, k_lo)
+    n = len(g)
+    cells = np.arange(n - 1) if hopeless is None else np.flatnonzero(~hopeless)
+    if cells.size == 0:
+        empty = np.empty(0, np.int64)
+        return empty, empty, empty, empty
+    g0, g1 = g[cells], g[cells + 1]
+    lo, hi = np.minimum(g0, g1), np.maximum(g0, g1)
+    # the k with fl(2πk) in [lo, hi]: from floor(lo/2π) (a k below it is a whole turn short of lo) to
+    # floor(hi/2π) + 1 (hi/2π may round down past the k with fl(2πk) = hi)
+    k0 = np.maximum(np.floor(lo / TWO_PI).astype(np.int64), k_lo)
     k1 = np.minimum(np.floor(hi / TWO_PI).astype(np.int64) + 1, k_hi)
-    open_cells = k1 >= k0 if hopeless is None else (k1 >= k0) & ~hopeless
-    pairs = []
-    for offset in range(int(np.max(k1 - k0, initial=-1)) + 1):  # every k a cell can cross, a few at most
+    cross_k, cross_j = [], []
+    for offset in range(int(np.max(k1 - k0)) + 1):  # every k a cell can cross, a few at most
         k = k0 + offset
         c = TWO_PI * k
-        hit = open_cells & (k <= k1) & (lo <= c) & (c <= hi)
-        j = np.flatnonzero(hit)
-        pairs.append(np.stack([k[j], j], axis=1))
-    crossings = np.concatenate(pairs) if pairs else np.empty((0, 2), np.int64)
-    # touches: the nearest revolution's |f| at each interior sample and its neighbours
-    k_near = np.rint(g[1:-1] / TWO_PI).astype(np.int64)
+        hit = np.flatnonzero((k <= k1) & (lo <= c) & (c <= hi))
+        cross_k.append(k[hit])
+        cross_j.append(cells[hit])
+    # touches: at the samples next to an open cell, the nearest revolution's |f| there and at the neighbours
+    if hopeless is None:
+        js = np.arange(1, n - 1)
+    else:
+        near = np.zeros(n, bool)
+        near[cells] = near[cells + 1] = True
+        js = np.flatnonzero(near[1:-1]) + 1
+    k_near = np.rint(g[js] / TWO_PI).astype(np.int64)
     c = TWO_PI * k_near
-    af_prev, af, af_next = np.abs(g[:-2] - c), np.abs(g[1:-1] - c), np.abs(g[2:] - c)
-    touch = (af <= af_prev) & (af <= af_next) & (af < 0.05) & (k_near >= k_lo) & (k_near <= k_hi)
-    if hopeless is not None:
-        touch &= ~(hopeless[:-1] & hopeless[1:])
-    j = np.flatnonzero(touch)
-    return crossings, np.stack([k_near[j], j + 1], axis=1)
+    af = np.abs(g[js] - c)
+    touch = ((af <= np.abs(g[js - 1] - c)) & (af <= np.abs(g[js + 1] - c)) & (af < 0.05)
+             & (k_near >= k_lo) & (k_near <= k_hi))
+    empty = [np.empty(0, np.int64)]
+    return (np.concatenate(cross_k or empty), np.concatenate(cross_j or empty), k_near[touch], js[touch])
 
 
-def _in_scan_order(crossings: np.ndarray, touches: np.ndarray):
+def _in_scan_order(cross_k, cross_j, touch_k, touch_j):
     """(k, kind, j) in the order the loop over k found them: by k, a k's sign changes (kind 0) before its
     touches (kind 1), each by j. The order matters: the first of two roots that merge is the one kept."""
-    kind = np.concatenate([np.zeros(len(crossings), np.int64), np.ones(len(touches), np.int64)])
-    both = np.concatenate([crossings, touches])
-    order = np.lexsort((both[:, 1], kind, both[:, 0]))
-    return [(int(both[i, 0]), int(kind[i]), int(both[i, 1])) for i in order]
+    if cross_k.size + touch_k.size == 0:
+        return []
+    k = np.concatenate([cross_k, touch_k]).tolist()
+    j = np.concatenate([cross_j, touch_j]).tolist()
+    kind = [0] * cross_k.size + [1] * touch_k.size
+    return sorted(zip(k, kind, j))
 
 
 def _edge(t_out, t_in, branch, goal, d, gravity, iterations=60):
