@@ -14,6 +14,7 @@ from __future__ import annotations
 import math
 from collections import OrderedDict
 from dataclasses import dataclass, field
+from functools import lru_cache
 
 import numpy as np
 
@@ -264,7 +265,7 @@ def _flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int
     """
     goal = np.asarray(goal, float)
     scalars, d, gravity = tuple(goal.tolist()), float(d), float(gravity)  # the goal as Python floats
-    T = np.linspace(box.flight_time_max / samples, box.flight_time_max, samples)
+    T = _grid(box.flight_time_max, samples)
     omegas, thetas, radii = _branches(T, goal, d, gravity)
     roots: list[FlightRoot] = []
     # Releases many times faster than the arm can go are not worth finding:
@@ -275,7 +276,8 @@ def _flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int
         # contiguous runs of valid samples, each extended to its exact ends: a
         # root often sits where the two branches fold into each other (the
         # discriminant vanishing), between the last valid sample and the next.
-        edges = np.flatnonzero(np.diff(np.concatenate([[0], valid.astype(int), [0]])))
+        edges = np.flatnonzero(valid[1:] != valid[:-1]) + 1  # where a run starts or stops, then the grid's ends
+        edges = np.concatenate([[0] if valid[0] else [], edges, [valid.size] if valid[-1] else []]).astype(int)
         for start, stop in zip(edges[::2], edges[1::2]):
             ends = []  # (t, ω, θ, r) where the run ends exactly, before its first and after its last sample
             for t_out, t_in in ((start - 1, start), (stop, stop - 1)):
@@ -320,6 +322,14 @@ def _flight_inverse(goal, d: float, gravity: float, box: FlightBox, samples: int
                         roots.append(root)
     roots = _dedupe(roots, box)
     return [r for r in roots if r.feasible] if feasible_only else roots
+
+
+@lru_cache(maxsize=8)
+def _grid(flight_time_max: float, samples: int) -> np.ndarray:
+    """The scanned flight times (samples,) [s], read-only: the same few grids for every goal of a compile."""
+    T = np.linspace(flight_time_max / samples, flight_time_max, samples)
+    T.setflags(write=False)
+    return T
 
 
 def _candidate_cells(g: np.ndarray, k_lo: int, k_hi: int, hopeless):
