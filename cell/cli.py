@@ -89,10 +89,31 @@ def _one_blas_thread():
         # and no pydantic plugins: looking for them reads every installed package's entry points (~20 ms of a
         # `cell validate`), and cell's file models are not a plugin's business (a value the user set is kept)
         os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
+        _no_pydantic_plugin_loader()
         return contextlib.nullcontext()
     from .blas import one_blas_thread
 
     return one_blas_thread()
+
+
+def _no_pydantic_plugin_loader() -> None:
+    """With pydantic's plugins off, its plugin loader in place of pydantic's own, which imports importlib.metadata
+    (~20 ms of a `cell validate`: email, zipfile, csv) only to find entry points it will not read.
+
+    pydantic asks ``pydantic.plugin._loader.get_plugins()`` once per model; with PYDANTIC_DISABLE_PLUGINS at
+    ``__all__``, ``1`` or ``true`` that returns no plugins without reading anything (pydantic 2's
+    ``plugin/_loader.py``), which is what this one does. Any other value (a list of plugins to leave out, set by
+    the user) gets pydantic's own loader; so does a process where pydantic is imported already. Should pydantic
+    move its loader, this is never asked and pydantic's own runs (tests/test_startup.py then says so)."""
+    if os.environ.get("PYDANTIC_DISABLE_PLUGINS") not in ("__all__", "1", "true"):
+        return
+    if any(m == "pydantic" or m.startswith("pydantic.") for m in sys.modules):
+        return
+    import types
+
+    loader = types.ModuleType("pydantic.plugin._loader", "pydantic's plugin loader with every plugin off (cell.cli)")
+    loader.get_plugins = lambda: ()
+    sys.modules[loader.__name__] = loader
 
 
 def _run(args) -> int:

@@ -76,3 +76,6 @@ def test_a_mesh_read_before_is_read_from_the_mesh_cache_without_trimesh(argv):
     # nor what trimesh would have brought: the planner's SLSQP, Brent searches and LP matrices are scipy's
     # algorithms without scipy.optimize or scipy.sparse (tests/test_scipy_ports.py)
     assert not modules & {"scipy.optimize", "scipy.sparse", "scipy.spatial"}, sorted(m for m in modules if "scipy." in m)
+    # nor importlib.metadata (~20 ms: email, zipfile, csv), which pydantic's plugin loader imports to look for
+    # plugins that cell turns off (cell.cli._no_pydantic_plugin_loader)
+    assert "importlib.metadata" not in modules, f"cell {' '.join(argv)} imported importlib.metadata"
