@@ -79,3 +79,5 @@ def test_a_mesh_read_before_is_read_from_the_mesh_cache_without_trimesh(argv):
     # nor importlib.metadata (~20 ms: email, zipfile, csv), which pydantic's plugin loader imports to look for
     # plugins that cell turns off (cell.cli._no_pydantic_plugin_loader)
     assert "importlib.metadata" not in modules, f"cell {' '.join(argv)} imported importlib.metadata"
+    # nor numpy.ma (~12 ms), which np.unique imports in numpy 2 (cell.plan.nlp.distinct_sorted)
+    assert "numpy.ma" not in modules, f"cell {' '.join(argv)} imported numpy.ma"

@@ -32,6 +32,15 @@ MARGIN_CAP = 10.0  # normalised margins beyond this mean nothing; keeps the box 
 PAPER_START_MARGIN = 0.05  # smallest starting margin for the ``paper`` objective (see with_margins)
 
 
+def distinct_sorted(values) -> np.ndarray:
+    """``np.unique`` of ``values`` (any shape, flattened; no NaN): its distinct values, ascending, in their dtype.
+
+    Not np.unique itself: in numpy 2 it asks ``np.ma.is_masked``, and importing numpy.ma is ~12 ms of a fresh
+    ``cell plan`` (tests/test_startup.py)."""
+    a = np.sort(np.asarray(values).ravel())
+    return a[np.concatenate(([True], a[1:] != a[:-1]))] if a.size else a
+
+
 @dataclass(frozen=True)
 class NLPOptions:
     n_segments: int = 10
@@ -59,7 +68,7 @@ class ThrowNLP:
         n = options.n_segments
         self.n = n
         self.cons: ConstraintSet = throw_constraints(model, self.radius)
-        self.tau = np.unique(np.concatenate([bspline.uniform_grid(n, 1), np.asarray(extra_tau, float)]))
+        self.tau = distinct_sorted(np.concatenate([bspline.uniform_grid(n, 1), np.asarray(extra_tau, float)]))
         self.P, self.dP, self.ddP = bspline.matrices_at(self.tau, n)
         self.P0 = bspline.matrices_at([0.0], n)[0][0]
         self.grasp = self.cons.grasp_rows

@@ -19,7 +19,7 @@ import numpy as np
 
 from ..model import GROUPS, ThrowModel, bspline
 from ..model.flight import goal_residual
-from .nlp import NLPOptions, ThrowNLP
+from .nlp import NLPOptions, ThrowNLP, distinct_sorted
 from .result import PlanFailure, PlanResult, PlanStatus, Release, SolverStats, StartRecord, Trajectory
 from .reasons import unreachable_reason
 from .slsqp import minimize_slsqp
@@ -105,7 +105,7 @@ def _undercut_points(nlp: ThrowNLP, check: Verification, margins, slack_tol) -> 
     floor = margins[nlp.cons.groups] - slack_tol
     worst = np.argmin(slacks - floor[None, :], axis=0)
     bad = slacks[worst, np.arange(slacks.shape[1])] < floor
-    return np.unique(tau_grid[worst[bad]])
+    return distinct_sorted(tau_grid[worst[bad]])
 
 
 def plan_sqp(model: ThrowModel, goal, options: SQPOptions = SQPOptions()) -> PlanResult:
