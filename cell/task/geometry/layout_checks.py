@@ -24,6 +24,7 @@ them all and reports every problem at once, each at the key it is about:
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from types import MappingProxyType
@@ -58,22 +59,37 @@ def arm_sweep_pieces(layout: LayoutSpec) -> tuple[np.ndarray, ...]:
 def reach_ratio(layout: LayoutSpec, point) -> float:
     """The smallest release speed of a flight through ``point`` (2,) [m], as a fraction of what the arm can do there."""
     arm, g = arm_model(layout), layout.data.gravity_mps2
-    theta = np.linspace(arm.theta_min, arm.theta_max, 721)[:, None, None]
-    r = np.linspace(arm.radius_min, arm.radius_max, 21)[None, :, None]
-    d = arm.plate_thickness + np.array([0.005, 0.015, 0.03, 0.06])[None, None, :]
+    px, py, c, s, two_c2, top_speed = _release_grid(arm.theta_min, arm.theta_max, arm.radius_min, arm.radius_max,
+                                                    arm.plate_thickness, arm.theta_dot_max)
+    dx, dy = point[0] - px, point[1] - py
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rise = dx * s / c - dy  # height of the straight line above the point: gravity must bend it down that much
+        v2 = g * dx**2 / (two_c2 * rise)
+        v = np.sqrt(np.where((rise > 0) & (dx * c > 0), v2, np.inf))
+        t = dx / (v * c)
+    ok = np.isfinite(v) & (t > 0) & (t <= 2.0)
+    ratio = np.where(ok, v / top_speed, np.inf)
+    return float(ratio.min())
+
+
+@functools.lru_cache(maxsize=8)
+def _release_grid(theta_min: float, theta_max: float, radius_min: float, radius_max: float, plate_thickness: float,
+                  theta_dot_max: float) -> tuple[np.ndarray, ...]:
+    """The release points of :func:`reach_ratio`'s grid (721 angles × 21 radii × 4 heights of the CoM above the thin
+    plate) and what of a flight from them does not depend on its target: px, py [m], cos and sin of the release
+    direction, 2·cos², the arm's top speed there θ̇_max·ρ [m/s]. The same for every nest of a layout: made once
+    (~half of each nest's check)."""
+    theta = np.linspace(theta_min, theta_max, 721)[:, None, None]
+    r = np.linspace(radius_min, radius_max, 21)[None, :, None]
+    d = plate_thickness + np.array([0.005, 0.015, 0.03, 0.06])[None, None, :]
     px, py = r * np.cos(theta) - d * np.sin(theta), r * np.sin(theta) + d * np.cos(theta)
     rho = np.hypot(px, py)
     alpha = np.arctan2(py, px) + np.pi / 2  # the release velocity is perpendicular to the arm's radius
     c, s = np.cos(alpha), np.sin(alpha)
-    dx, dy = point[0] - px, point[1] - py
-    with np.errstate(divide="ignore", invalid="ignore"):
-        rise = dx * s / c - dy  # height of the straight line above the point: gravity must bend it down that much
-        v2 = g * dx**2 / (2.0 * c**2 * rise)
-        v = np.sqrt(np.where((rise > 0) & (dx * c > 0), v2, np.inf))
-        t = dx / (v * c)
-    ok = np.isfinite(v) & (t > 0) & (t <= 2.0)
-    ratio = np.where(ok, v / (arm.theta_dot_max * rho), np.inf)
-    return float(ratio.min())
+    grid = (px, py, c, s, 2.0 * c**2, theta_dot_max * rho)
+    for a in grid:
+        a.flags.writeable = False  # shared by every call
+    return grid
 
 
 def _overlap(pieces_a, pieces_b) -> float:
