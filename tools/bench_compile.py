@@ -208,6 +208,11 @@ def main(argv=None) -> int:
     for c in (base, new):
         if not (c / ".venv" / "bin" / "python").exists():
             ap.error(f"{c} has no .venv (see the docstring)")
+        # each checkout's bytecode written, as an install writes it: under PYTHONDONTWRITEBYTECODE a checkout without
+        # its __pycache__ compiles every module of cell at each start (~0.1 s of a fresh command), the other not
+        env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+        subprocess.run([str(c / ".venv" / "bin" / "python"), "-m", "compileall", "-q", str(c / "cell")], env=env,
+                       check=True, stdout=subprocess.DEVNULL)
     base_head = subprocess.run(["git", "-C", str(base), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     new_head = subprocess.run(["git", "-C", str(new), "rev-parse", "--short", "HEAD"], capture_output=True, text=True).stdout.strip()
     print(f"bench_compile: base {base} ({base_head}) vs new {new} ({new_head}); {args.repeats} repeats, interleaved")
