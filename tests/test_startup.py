@@ -59,6 +59,13 @@ def test_help_imports_no_numpy():
     assert code == 0 and not modules & {"numpy", "pydantic", "yaml"}, sorted(modules & {"numpy", "pydantic", "yaml"})
 
 
+def test_validating_a_part_builds_no_layout_model():
+    code, modules = modules_after("validate", "parts/block.yaml", full=True)
+    layout_models = {f"cell.task.files.{m}" for m in ("schema_layout", "schema_cell", "schema_plant")}
+    assert code == 0 and "cell.task.files.schema" in modules
+    assert not modules & layout_models, sorted(modules & layout_models)
+
+
 def test_plan_imports_the_planner_but_no_cvxpy_for_a_monotone_goal():
     code, modules = modules_after("plan", "--goal", "0", "0.4", "150", "0", "--json")
     assert code == 0

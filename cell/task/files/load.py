@@ -32,7 +32,7 @@ from .paths import resolve_below, resolve_reference
 from .pieces import DecompositionError, Pieces
 from .plausibility import marker_problems, warn_layout
 from .read import PathLike, load_file
-from .schema import LayoutFile, PartFile, RestingPose
+from .schema import PartFile, RestingPose
 from .specs import LayoutSpec, PartSpec
 
 if TYPE_CHECKING:
@@ -160,6 +160,8 @@ def read_layout(path: PathLike | None = None) -> LayoutSpec:
     ------
     CellInputError — every problem of the file at once.
     """
+    from .schema_layout import LayoutFile  # (here: reading a part builds no layout model)
+
     path = _default(path, DEFAULT_LAYOUT, "layout")
     loaded = load_file(path, LayoutFile)
     spec = LayoutSpec(loaded.data, Path(path), loaded.marks)

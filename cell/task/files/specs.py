@@ -18,10 +18,12 @@ from .errors import CellInputError, did_you_mean
 from .marked_yaml import Marks
 from .mesh_data import MeshData
 from .pieces import Pieces
-from .schema import LayoutFile, PartFile, RestingPose
+from .schema import PartFile, RestingPose
 
 if TYPE_CHECKING:
     import trimesh
+
+    from .schema_layout import LayoutFile
 
 
 @dataclass(frozen=True)
