@@ -21,11 +21,10 @@ import re
 import sys
 import warnings
 
-from .commands import compile, inspect, plan, report, run, schema, sweep, throw, validate
 from .commands.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_INTERRUPTED
 from .terminal import printable, use_what_the_terminal_encodes
 
-COMMANDS = (plan, throw, validate, schema, compile, run, inspect, report, sweep)
+COMMANDS = ("plan", "throw", "validate", "schema", "compile", "run", "inspect", "report", "sweep")  # cell.commands.<name>
 
 
 class _Parser(argparse.ArgumentParser):
@@ -38,12 +37,19 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The command line's parser; for an ``argv`` whose first word names a command, that command's alone.
+
+    Only `cell --help` and a word that names no command need every command's parser (the list of commands): for
+    `cell validate ...` the others' modules and parsers are ~10 ms of nothing. A command's parser, its options and
+    its errors are the same either way (each command has its own parser; the top level has no options but -h)."""
+    import importlib
+
     parser = _Parser(prog="cell", description="Throwing manipulation with a one-joint arm.")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
     sub.required = True
-    for command in COMMANDS:
-        command.add_parser(sub)
+    for name in (argv[0],) if argv and argv[0] in COMMANDS else COMMANDS:
+        importlib.import_module(f"{__package__}.commands.{name}").add_parser(sub)
     return parser
 
 
@@ -65,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"cell: error: argument {i} holds a NUL character", file=sys.stderr)
             return EXIT_BAD_INPUT
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser(argv).parse_args(argv)
     except SystemExit as done:  # --help, or a bad argument (its line is printed)
         code = done.code if isinstance(done.code, int) else EXIT_BAD_INPUT
         return _output_written(code)

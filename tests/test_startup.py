@@ -59,6 +59,12 @@ def test_help_imports_no_numpy():
     assert code == 0 and not modules & {"numpy", "pydantic", "yaml"}, sorted(modules & {"numpy", "pydantic", "yaml"})
 
 
+def test_a_command_imports_its_own_module_and_no_other_commands():
+    code, modules = modules_after("validate", "parts/block.yaml", full=True)
+    commands = {m for m in modules if m.startswith("cell.commands.")}
+    assert code == 0 and commands == {"cell.commands.validate", "cell.commands.common"}, sorted(commands)
+
+
 def test_validating_a_part_builds_no_layout_model():
     code, modules = modules_after("validate", "parts/block.yaml", full=True)
     layout_models = {f"cell.task.files.{m}" for m in ("schema_layout", "schema_cell", "schema_plant")}
