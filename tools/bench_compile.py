@@ -69,6 +69,14 @@ What is left of a fresh ``cell plan``: imports 0.25 s (numpy, pydantic and pydan
 0.11 s (the layout's schema built on first use ~35 ms, its YAML ~15 ms, the layout's geometry checks), the plan
 0.05 s; of ``cell validate``: numpy and pydantic, the part schema; of a warm plan: Clarabel's 12 LP solves per goal
 (~40 %) and the SLSQP polish (~30 %).
+
+Start-up, 2026-12-17 23:03 UTC (``--only fresh validate --repeats 5``; both cores 97 % busy, 47 % others, load
+1.3–2.1; base 45e6b1d, new 11a9f15; both checkouts' bytecode now written by the benchmark itself): cell plan 1.58 →
+0.456 s (3.5×; mesh cache cold 1.58 → 1.05 s), cell validate 1.58 → 0.279 s (5.7×; cold 1.59 → 0.863 s). What
+went: importlib.metadata (pydantic's plugin loader, with the plugins off), numpy.ma (np.unique on the plan path),
+the layout's models when validating a part, the other commands' modules and parsers, and the reach check's release
+grid rebuilt per nest (9.7 → 3.8 ms a nest). Halfway (d927ea9: without the last two; 15 % others, load 1.1):
+plan 1.38 → 0.473 s (2.9×), validate 1.61 → 0.343 s (4.7×).
 """
 
 from __future__ import annotations
