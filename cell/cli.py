@@ -21,11 +21,10 @@ import re
 import sys
 import warnings
 
-from .commands import compile, inspect, plan, report, run, schema, sweep, throw, validate
 from .commands.common import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_INTERNAL, EXIT_INTERRUPTED
 from .terminal import printable, use_what_the_terminal_encodes
 
-COMMANDS = (plan, throw, validate, schema, compile, run, inspect, report, sweep)
+COMMANDS = ("plan", "throw", "validate", "schema", "compile", "run", "inspect", "report", "sweep")  # cell.commands.<name>
 
 
 class _Parser(argparse.ArgumentParser):
@@ -38,12 +37,19 @@ class _Parser(argparse.ArgumentParser):
         self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
 
 
-def build_parser() -> argparse.ArgumentParser:
+def build_parser(argv: list[str] | None = None) -> argparse.ArgumentParser:
+    """The command line's parser; for an ``argv`` whose first word names a command, that command's alone.
+
+    Only `cell --help` and a word that names no command need every command's parser (the list of commands): for
+    `cell validate ...` the others' modules and parsers are ~10 ms of nothing. A command's parser, its options and
+    its errors are the same either way (each command has its own parser; the top level has no options but -h)."""
+    import importlib
+
     parser = _Parser(prog="cell", description="Throwing manipulation with a one-joint arm.")
     sub = parser.add_subparsers(dest="command", parser_class=_Parser, metavar="COMMAND")
     sub.required = True
-    for command in COMMANDS:
-        command.add_parser(sub)
+    for name in (argv[0],) if argv and argv[0] in COMMANDS else COMMANDS:
+        importlib.import_module(f"{__package__}.commands.{name}").add_parser(sub)
     return parser
 
 
@@ -65,7 +71,7 @@ def main(argv: list[str] | None = None) -> int:
             print(f"cell: error: argument {i} holds a NUL character", file=sys.stderr)
             return EXIT_BAD_INPUT
     try:
-        args = build_parser().parse_args(argv)
+        args = build_parser(argv).parse_args(argv)
     except SystemExit as done:  # --help, or a bad argument (its line is printed)
         code = done.code if isinstance(done.code, int) else EXIT_BAD_INPUT
         return _output_written(code)
@@ -89,10 +95,31 @@ def _one_blas_thread():
         # and no pydantic plugins: looking for them reads every installed package's entry points (~20 ms of a
         # `cell validate`), and cell's file models are not a plugin's business (a value the user set is kept)
         os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
+        _no_pydantic_plugin_loader()
         return contextlib.nullcontext()
     from .blas import one_blas_thread
 
     return one_blas_thread()
+
+
+def _no_pydantic_plugin_loader() -> None:
+    """With pydantic's plugins off, its plugin loader in place of pydantic's own, which imports importlib.metadata
+    (~20 ms of a `cell validate`: email, zipfile, csv) only to find entry points it will not read.
+
+    pydantic asks ``pydantic.plugin._loader.get_plugins()`` once per model; with PYDANTIC_DISABLE_PLUGINS at
+    ``__all__``, ``1`` or ``true`` that returns no plugins without reading anything (pydantic 2's
+    ``plugin/_loader.py``), which is what this one does. Any other value (a list of plugins to leave out, set by
+    the user) gets pydantic's own loader; so does a process where pydantic is imported already. Should pydantic
+    move its loader, this is never asked and pydantic's own runs (tests/test_startup.py then says so)."""
+    if os.environ.get("PYDANTIC_DISABLE_PLUGINS") not in ("__all__", "1", "true"):
+        return
+    if any(m == "pydantic" or m.startswith("pydantic.") for m in sys.modules):
+        return
+    import types
+
+    loader = types.ModuleType("pydantic.plugin._loader", "pydantic's plugin loader with every plugin off (cell.cli)")
+    loader.get_plugins = lambda: ()
+    sys.modules[loader.__name__] = loader
 
 
 def _run(args) -> int:

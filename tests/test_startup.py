@@ -59,6 +59,19 @@ def test_help_imports_no_numpy():
     assert code == 0 and not modules & {"numpy", "pydantic", "yaml"}, sorted(modules & {"numpy", "pydantic", "yaml"})
 
 
+def test_a_command_imports_its_own_module_and_no_other_commands():
+    code, modules = modules_after("validate", "parts/block.yaml", full=True)
+    commands = {m for m in modules if m.startswith("cell.commands.")}
+    assert code == 0 and commands == {"cell.commands.validate", "cell.commands.common"}, sorted(commands)
+
+
+def test_validating_a_part_builds_no_layout_model():
+    code, modules = modules_after("validate", "parts/block.yaml", full=True)
+    layout_models = {f"cell.task.files.{m}" for m in ("schema_layout", "schema_cell", "schema_plant")}
+    assert code == 0 and "cell.task.files.schema" in modules
+    assert not modules & layout_models, sorted(modules & layout_models)
+
+
 def test_plan_imports_the_planner_but_no_cvxpy_for_a_monotone_goal():
     code, modules = modules_after("plan", "--goal", "0", "0.4", "150", "0", "--json")
     assert code == 0
@@ -76,3 +89,8 @@ def test_a_mesh_read_before_is_read_from_the_mesh_cache_without_trimesh(argv):
     # nor what trimesh would have brought: the planner's SLSQP, Brent searches and LP matrices are scipy's
     # algorithms without scipy.optimize or scipy.sparse (tests/test_scipy_ports.py)
     assert not modules & {"scipy.optimize", "scipy.sparse", "scipy.spatial"}, sorted(m for m in modules if "scipy." in m)
+    # nor importlib.metadata (~20 ms: email, zipfile, csv), which pydantic's plugin loader imports to look for
+    # plugins that cell turns off (cell.cli._no_pydantic_plugin_loader)
+    assert "importlib.metadata" not in modules, f"cell {' '.join(argv)} imported importlib.metadata"
+    # nor numpy.ma (~12 ms), which np.unique imports in numpy 2 (cell.plan.nlp.distinct_sorted)
+    assert "numpy.ma" not in modules, f"cell {' '.join(argv)} imported numpy.ma"
