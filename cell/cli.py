@@ -117,9 +117,23 @@ def _no_pydantic_plugin_loader() -> None:
         return
     import types
 
-    loader = types.ModuleType("pydantic.plugin._loader", "pydantic's plugin loader with every plugin off (cell.cli)")
+    name = "pydantic.plugin._loader"
+    loader = types.ModuleType(name, "pydantic's plugin loader with every plugin off (cell.cli)")
     loader.get_plugins = lambda: ()
-    sys.modules[loader.__name__] = loader
+
+    def anything_else(attr: str):
+        # a pydantic asking its loader for more than get_plugins gets pydantic's own loader: never an ImportError
+        # (not for the import system's own questions, such as whether it is a package: ``__path__``)
+        if attr.startswith("__"):
+            raise AttributeError(attr)
+        if sys.modules.get(name) is loader:
+            del sys.modules[name]
+        import importlib
+
+        return getattr(importlib.import_module(name), attr)
+
+    loader.__getattr__ = anything_else
+    sys.modules[name] = loader
 
 
 def _run(args) -> int:

@@ -94,3 +94,23 @@ def test_a_mesh_read_before_is_read_from_the_mesh_cache_without_trimesh(argv):
     assert "importlib.metadata" not in modules, f"cell {' '.join(argv)} imported importlib.metadata"
     # nor numpy.ma (~12 ms), which np.unique imports in numpy 2 (cell.plan.nlp.distinct_sorted)
     assert "numpy.ma" not in modules, f"cell {' '.join(argv)} imported numpy.ma"
+
+
+def test_the_stand_in_pydantic_plugin_loader_hands_anything_else_to_pydantics_own():
+    """cell.cli's loader with every plugin off answers get_plugins; a pydantic that asks its loader for any other
+    name (a later version) gets pydantic's own module's, never an ImportError that would stop every command."""
+    code = ("import os, sys\n"
+            "os.environ['PYDANTIC_DISABLE_PLUGINS'] = '__all__'\n"
+            "from cell.cli import _no_pydantic_plugin_loader\n"
+            "_no_pydantic_plugin_loader()\n"
+            "from pydantic.plugin._loader import get_plugins\n"
+            "assert tuple(get_plugins()) == () and 'importlib.metadata' not in sys.modules\n"
+            "import pydantic\n"
+            "class M(pydantic.BaseModel):\n"
+            "    x: int\n"
+            "assert M(x=1).x == 1\n"
+            "from pydantic.plugin._loader import _loading_plugins, entry_points\n"
+            "assert _loading_plugins is False and callable(entry_points)\n"
+            "assert sys.modules['pydantic.plugin._loader'].__file__.endswith('_loader.py')\n")
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 0, proc.stderr
