@@ -391,7 +391,7 @@ def _in_scan_order(cross_k, cross_j, touch_k, touch_j):
 def _edge(t_out, t_in, branch, goal, d, gravity, iterations=60):
     """The flight time nearest ``t_out`` at which ``branch`` is still valid (bisection).
 
-    :func:`~cell.model.bisection.bisect_edge` with ``steps=iterations``, step for step, and the validity test of
+    :func:`~cell.model.bisection.bisect_edge` with ``steps=iterations`` on the validity test of
     :func:`_branch_at` written out on Python floats (no tuple, no angles): the same halvings, the same answer bit
     for bit, at a fraction of the calls' cost — a run's end is ~45 halvings to the last bit of t.
     """
@@ -416,19 +416,7 @@ def _edge(t_out, t_in, branch, goal, d, gravity, iterations=60):
         px = x + w * t * py
         return px * px + py * py >= dd
 
-    v_out, v_in, k = float(t_out), float(t_in), 0
-    while abs(v_in - v_out) > 0.0 and k < iterations:
-        mid = 0.5 * (v_in + v_out)
-        if mid == v_in or mid == v_out:  # neighbours in floating point (bisect_edge's own stop)
-            if mid == v_out and inside(mid):
-                v_in = mid
-            break
-        if inside(mid):
-            v_in = mid
-        else:
-            v_out = mid
-        k += 1
-    return v_in
+    return bisect_edge(inside, float(t_out), float(t_in), steps=iterations)[0]
 
 
 def _root(t_root, branch, goal, d, gravity, box):
